@@ -1,0 +1,41 @@
+# holdfast: the entry point for everything. `make help` lists the targets.
+#
+#   make deps    install what the project needs on a fresh Debian machine (apt packages, .venv from PyPI)
+#   make sim     the main job: run the paper's experiments in SIL and write the report (build/report/)
+#   make test    every test: C unit tests (float, double, ASan+UBSan), Python tests, lint
+#   make cross   Cortex-M4F / M7 static libraries
+#   make wcet    worst-case instruction counts, stack and memory on the Cortex-M4F (QEMU)
+#
+# Every fragment in mk/ appends its tests to TEST_TARGETS.
+
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+BUILD ?= build
+VENV ?= .venv
+PY := $(abspath $(VENV))/bin/python
+CC ?= cc
+JOBS ?= 2
+
+TEST_TARGETS :=
+
+include mk/deps.mk
+include mk/core.mk
+include mk/py.mk
+-include mk/vectors.mk
+-include mk/sil.mk
+-include mk/alloc.mk
+-include mk/cross.mk
+-include mk/node.mk
+-include mk/vm.mk
+
+.PHONY: help test clean
+help:
+	@sed -n '2,10p' Makefile | sed 's/^# \{0,1\}//'
+
+test: deps
+	@$(MAKE) --no-print-directory $(TEST_TARGETS)
+	@echo "make test: all test groups passed ($(TEST_TARGETS))"
+
+clean:
+	rm -rf $(BUILD)

@@ -1,0 +1,43 @@
+/**
+ * @file dp_ads.h
+ * @brief Auxiliary dynamic system (ADS) of section 3.2, eqs. (29), (30): compensates the mismatch between the
+ *        commanded generalised force tau_c and the force tau_T the thrusters actually produce.
+ *
+ *   chi_dot = -K_chi atan(chi) + M^-1 (tau_T - tau_c)        (eq. 29)
+ *   e_v_tilde = e_v - chi                                     (eq. 30, formed in dp_law.c)
+ *
+ * Discretisation: forward Euler at the control period. chi is clamped elementwise to [-chi_max, chi_max]
+ * (a bound the paper proves exists, eq. 41; the clamp makes it a bound by construction, D-ADS-1).
+ * When disabled, chi stays 0 and eq. (34) reduces to the SFTC law (46).
+ */
+#ifndef DP_ADS_H
+#define DP_ADS_H
+
+#include "dp_types.h"
+#include "dp_model.h"
+
+/** ADS configuration. Paper value (section 4.2, Case 2): K_chi = diag(0.58, 0.45, 0.25). */
+typedef struct {
+    int enable;        /**< 0: chi == 0 always; 1: integrate eq. (29) */
+    dp_vec3_t K_chi;   /**< diagonal of K_chi, 1/s; each in (0, 1e3] when enabled */
+    dp_vec3_t chi_max; /**< clamp on |chi_i|, m/s, m/s, rad/s; each in (0, 1e3] */
+} dp_ads_cfg_t;
+
+/** ADS state. Caller allocates. */
+typedef struct {
+    dp_ads_cfg_t cfg;
+    const dp_model_t *model; /**< borrowed */
+    dp_vec3_t chi;           /**< ADS state, m/s, m/s, rad/s; chi(0) = 0 (paper) */
+    uint32_t n_clamped;      /**< times the chi clamp acted */
+} dp_ads_t;
+
+/** Validate cfg, set chi = 0. Returns DP_OK, DP_ERR_INVAL or DP_ERR_NANINF. */
+dp_status_t dp_ads_init(dp_ads_t *self, const dp_ads_cfg_t *cfg, const dp_model_t *model);
+
+/** chi = 0. */
+void dp_ads_reset(dp_ads_t *self);
+
+/** One Euler step of eq. (29) with tau_T (produced) and tau_c (commanded), both N, N, N m. No-op if disabled. */
+void dp_ads_update(dp_ads_t *self, const dp_vec3_t tau_T, const dp_vec3_t tau_c, dp_real_t dt_s);
+
+#endif /* DP_ADS_H */

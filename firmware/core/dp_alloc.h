@@ -1,0 +1,149 @@
+/**
+ * @file dp_alloc.h
+ * @brief Thrust allocation for n azimuth thrusters, section 3.3, eqs. (42)-(44), as a bounded convex QP per step.
+ *
+ * The paper's problem (nonlinear in alpha):
+ *   min  f^T Q f + (alpha - alpha0)^T U (alpha - alpha0) + s^T W s                         (eq. 42)
+ *   s.t. s + B(alpha) f = tau_c                                                             (eq. 43)
+ *        f_min <= f <= f_max,  df_min <= f - f0 <= df_max,
+ *        alpha_min <= alpha <= alpha_max,  dalpha_min <= alpha - alpha0 <= dalpha_max       (eq. 44)
+ * with, for thruster i at (x_i, y_i) in body axes, column i of B(alpha) f:
+ *   [f_i cos a_i,  f_i sin a_i,  f_i (x_i sin a_i - y_i cos a_i)]^T.
+ *
+ * Convex form solved here (docs/allocation.md): linearise B(alpha) f about (alpha0, f_lin) as in Johansen et al.
+ * (ref. [34]), B(alpha) f ~= B(alpha0) f + G(alpha0, f_lin) dalpha, G_i = f_lin_i dB_i/da_i. The slack is
+ * eliminated, s = tau_c - A z, giving a strictly convex QP in z = [f/f_ref ; dalpha] with box bounds only:
+ *   min 1/2 z^T H z + g^T z,  lb <= z <= ub,
+ *   H = 2 (diag(Q, U) + A^T W A),  g = -2 A^T W tau,   (weights act on scaled quantities, see dp_alloc_cfg_t)
+ * where the box is the intersection of every limit of eq. (44) for this step (magnitude, rate, azimuth rate,
+ * azimuth range / forbidden sectors). It is solved by a primal active-set method warm-started from the previous
+ * step's working set; each iterate is feasible, so whatever the iteration count the returned command meets every
+ * limit. Unavailable thrusters get f = 0 at once and hold their azimuth.
+ *
+ * Idle thrusters (f0 < f_turn): a thruster at zero thrust has no azimuth sensitivity (G_i = 0), so no single-step
+ * optimum ever turns it. Its dalpha is instead pinned to a rate-limited step toward the direction in which the
+ * unconstrained minimum-norm extended-thrust solution wants its force (D-ALLOC-2).
+ *
+ * Cost: building the QP is O(n^2); each active-set iteration factors the free block (Cholesky, O(n_free^3/6))
+ * and costs at most O(n^3); iterations <= max_iter <= DP_ALLOC_ITER_MAX. No allocation, no recursion.
+ */
+#ifndef DP_ALLOC_H
+#define DP_ALLOC_H
+
+#include "dp_types.h"
+
+/** A forbidden azimuth sector [lo, hi] in rad, measured counter-clockwise from lo to hi (wrap allowed). */
+typedef struct {
+    dp_real_t lo_rad;
+    dp_real_t hi_rad;
+} dp_sector_t;
+
+/** One azimuth thruster: geometry and limits (eq. 44). */
+typedef struct {
+    dp_real_t x_m;               /**< longitudinal position from the origin of the body frame, m (+ forward) */
+    dp_real_t y_m;               /**< lateral position, m (+ starboard) */
+    dp_real_t f_min_N;           /**< minimum thrust, N, >= 0 (fixed-pitch, unidirectional) */
+    dp_real_t f_max_N;           /**< maximum thrust, N, > f_min_N (reference ship: 65e3) */
+    dp_real_t df_up_N_s;         /**< thrust rise rate limit, N/s, > 0 */
+    dp_real_t df_dn_N_s;         /**< thrust fall rate limit, N/s, > 0 */
+    dp_real_t dalpha_max_rad_s;  /**< azimuth slew rate limit, rad/s, > 0 */
+    uint8_t n_sectors;           /**< forbidden sectors, 0..DP_N_SECTOR_MAX */
+    dp_sector_t sectors[DP_N_SECTOR_MAX];
+} dp_thruster_cfg_t;
+
+/** Allocator configuration. Every field is checked by dp_alloc_init. */
+typedef struct {
+    uint8_t n_thr;                            /**< number of thrusters, 1..DP_N_THR_MAX */
+    dp_thruster_cfg_t thr[DP_N_THR_MAX];
+    dp_real_t dt_s;                           /**< control period, s, in (0, 10] */
+    dp_real_t f_ref_N;                        /**< thrust scale: z_f = f / f_ref; > 0 (default max f_max) */
+    dp_real_t l_ref_m;                        /**< moment arm scale: tau_ref = (f_ref, f_ref, f_ref l_ref); > 0 */
+    dp_real_t Q[DP_N_THR_MAX];                /**< eq. 42 Q (diagonal) on (f/f_ref)^2, each in (0, 1e6] */
+    dp_real_t U[DP_N_THR_MAX];                /**< eq. 42 U (diagonal) on dalpha^2 (rad^2), each in (0, 1e6] */
+    dp_real_t W[DP_DOF];                      /**< eq. 42 W (diagonal) on (s/tau_ref)^2, each in (0, 1e9] */
+    uint16_t max_iter;                        /**< active-set iteration cap, 1..DP_ALLOC_ITER_MAX */
+    dp_real_t f_turn_N;                       /**< idle threshold and linearisation floor f_lin, N, >= 0 */
+} dp_alloc_cfg_t;
+
+/** The QP of one step, exposed so that independent solvers can check the allocator (tests/). */
+typedef struct {
+    uint8_t n;                                /**< number of variables, 2 n_thr */
+    dp_real_t H[DP_QP_N_MAX][DP_QP_N_MAX];    /**< Hessian, symmetric positive definite */
+    dp_real_t g[DP_QP_N_MAX];                 /**< linear term */
+    dp_real_t lb[DP_QP_N_MAX];                /**< lower bounds (lb <= ub always) */
+    dp_real_t ub[DP_QP_N_MAX];                /**< upper bounds */
+    dp_real_t A[DP_DOF][DP_QP_N_MAX];         /**< linearised, scaled B: tau/tau_ref ~= A z */
+    dp_real_t tau_s[DP_DOF];                  /**< scaled demand tau_c/tau_ref */
+    dp_real_t c0;                             /**< constant term: full cost = 1/2 z^T H z + g^T z + c0 */
+} dp_alloc_qp_t;
+
+/** Result details of one allocation. */
+typedef struct {
+    uint16_t iterations;     /**< active-set iterations used, <= max_iter */
+    uint8_t converged;       /**< 1 if the KKT conditions hold at the returned point (optimal for the QP) */
+    dp_real_t cost;          /**< QP cost at the returned point (eq. 42 with the linearised eq. 43) */
+    dp_vec3_t tau_achieved;  /**< B(alpha_cmd) f_cmd, exact (nonlinear), N, N, N m */
+    dp_vec3_t residual;      /**< tau_c - tau_achieved */
+} dp_alloc_info_t;
+
+/** Allocator state. Caller allocates; about 1.3 KiB at DP_N_THR_MAX = 8 in float. */
+typedef struct {
+    dp_alloc_cfg_t cfg;
+    dp_real_t f_prev_N[DP_N_THR_MAX];         /**< f0: previous command (eq. 44), N */
+    dp_real_t alpha_prev_rad[DP_N_THR_MAX];   /**< alpha0: previous command, rad in [-pi, pi) */
+    int8_t ws[DP_QP_N_MAX];                   /**< working set: -1 at lb, +1 at ub, 0 free (warm start) */
+    dp_real_t z_prev[DP_QP_N_MAX];            /**< previous solution (warm start of the free variables) */
+    dp_alloc_qp_t qp;                         /**< scratch: the current QP */
+    uint32_t n_calls;                         /**< successful solves */
+    uint32_t n_cap_hits;                      /**< solves that hit max_iter (returned best feasible iterate) */
+    uint32_t n_rejected;                      /**< calls rejected for non-finite input */
+    uint32_t n_saturated;                     /**< solves whose residual exceeded 1 % of tau_ref on some axis */
+    uint16_t iter_max_seen;                   /**< largest iteration count seen */
+} dp_alloc_t;
+
+/**
+ * Validate cfg and set the previous command to (f0_N, alpha0_rad) (NULL: zero thrust, azimuth 0).
+ * f0 is clamped to [f_min, f_max], alpha0 wrapped. Returns DP_OK, DP_ERR_INVAL or DP_ERR_NANINF.
+ */
+dp_status_t dp_alloc_init(dp_alloc_t *self, const dp_alloc_cfg_t *cfg, const dp_real_t *f0_N,
+                          const dp_real_t *alpha0_rad);
+
+/** Re-seed the previous command (e.g. from thruster feedback at engage) and clear the warm start. */
+dp_status_t dp_alloc_reset(dp_alloc_t *self, const dp_real_t *f0_N, const dp_real_t *alpha0_rad);
+
+/**
+ * Build this step's QP into self->qp (also usable alone, for tests). avail_mask bit i set = thruster i usable.
+ * Returns DP_OK, DP_ERR_NANINF (tau_c not finite; qp untouched).
+ */
+dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t avail_mask);
+
+/**
+ * Primal active-set solver for 1/2 z^T H z + g^T z, lb <= z <= ub (H SPD). Pure: works on its arguments only.
+ * @param z     in: starting point (projected onto the box first); out: solution or best feasible iterate
+ * @param ws    in/out: working set (-1/0/+1 per variable), warm start
+ * @param iters out: iterations used
+ * @return DP_OK at a KKT point; DP_ERR_NOT_CONVERGED at the cap (z feasible); DP_ERR_SINGULAR if a reduced
+ *         Hessian is not positive definite (z then is the last feasible iterate).
+ */
+dp_status_t dp_alloc_qp_solve(const dp_alloc_qp_t *qp, uint16_t max_iter, dp_real_t *z, int8_t *ws,
+                              uint16_t *iters);
+
+/**
+ * Allocate tau_c to the thrusters: build the QP, solve it, turn the solution into commands, remember them as the
+ * next step's (f0, alpha0). Commands always meet every limit of eq. (44) for this step.
+ * @param tau_c_N    demanded generalised force [X N, Y N, N N m]
+ * @param avail_mask bit i set = thruster i available
+ * @param f_cmd_N    out: n_thr thrust commands, N
+ * @param alpha_cmd_rad out: n_thr azimuth commands, rad in [-pi, pi)
+ * @param info       out (may be NULL): iterations, convergence, achieved force, residual
+ * @return DP_OK; DP_ERR_NOT_CONVERGED (cap hit, output valid and feasible); DP_ERR_NO_THRUSTER (no thruster
+ *         available: all f = 0); DP_ERR_NANINF (tau_c not finite: output = previous command ramped toward zero
+ *         at the fall-rate limit, azimuth held; counted in n_rejected).
+ */
+dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t avail_mask, dp_real_t *f_cmd_N,
+                           dp_real_t *alpha_cmd_rad, dp_alloc_info_t *info);
+
+/** tau = B(alpha) f (eq. 43 without slack), exact; used for thruster feedback -> tau_T. Pure. */
+void dp_alloc_tau(const dp_alloc_cfg_t *cfg, const dp_real_t *f_N, const dp_real_t *alpha_rad, dp_vec3_t tau);
+
+#endif /* DP_ALLOC_H */

@@ -1,0 +1,21 @@
+# Python side: cffi modules over the firmware, pytest, lint and type-check.
+
+PY_EXT := sil/holdfast_sil/.built
+PY_EXT_DEPS := $(CORE_SRC) $(CORE_HDR) $(GEN_CFG_C) sil/holdfast_sil/_ffi_build.py $(wildcard firmware/node/*.c firmware/node/*.h)
+
+$(PY_EXT): $(PY_EXT_DEPS) | deps
+	$(PY) -m holdfast_sil._ffi_build --variant all
+	@touch $@
+
+.PHONY: pybind test-py lint
+pybind: $(PY_EXT)
+
+PYTEST_ARGS ?=
+test-py: $(PY_EXT)
+	$(PY) -m pytest -q tests/python $(PYTEST_ARGS)
+
+lint: | deps
+	$(PY) -m ruff check sil tools tests
+	$(PY) -m mypy sil/holdfast_sil
+
+TEST_TARGETS += test-py lint

@@ -1,0 +1,87 @@
+"""Build the cffi (API mode) extension modules over the firmware's public headers.
+
+    python -m holdfast_sil._ffi_build [--variant double|float|all]
+
+Two modules are built, from the same C sources the firmware uses (no re-implementation in Python):
+``holdfast_sil._hf_core_d`` (double, the host reference build) and ``holdfast_sil._hf_core_f`` (float32, the
+target's arithmetic). The cdef is the preprocessed public header ``dp_ctrl.h``, so it can never drift from it.
+The generated default configuration (tools/gen_config.py) is compiled in.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import cffi
+
+PKG = Path(__file__).resolve().parent
+REPO = PKG.parents[1]
+CORE = REPO / "firmware" / "core"
+BUILD = Path(os.environ.get("HOLDFAST_BUILD", REPO / "build"))
+GEN_CFG = BUILD / "gen" / "dp_default_cfg.c"
+
+#: public headers exposed to Python, in include order
+HEADERS = ["dp_ctrl.h"]
+#: extra cdef text appended by other layers (e.g. the node) via extra_modules()
+CDEF_EXTRA = """
+"""
+
+
+def preprocess(header: Path, defines: list[str], include_dirs: list[Path]) -> str:
+    """Run the C preprocessor over header with empty stand-ins for libc headers (cffi knows those types)."""
+    with tempfile.TemporaryDirectory() as fake:
+        for name in ("stdint.h", "stddef.h", "math.h", "stdbool.h", "string.h"):
+            Path(fake, name).write_text("")
+        cmd = ["cc", "-E", "-P", "-nostdinc", f"-I{fake}"] + [f"-I{d}" for d in include_dirs] + defines
+        cmd.append(str(header))
+        return subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+
+
+def ensure_gen_cfg() -> None:
+    if not GEN_CFG.exists():
+        subprocess.run([sys.executable, str(REPO / "tools" / "gen_config.py"), str(REPO / "config" / "holdfast.toml"),
+                        "--c", str(GEN_CFG)], check=True)
+
+
+def build(variant: str) -> Path:
+    double = variant == "double"
+    name = "_hf_core_d" if double else "_hf_core_f"
+    defines = ["-DDP_REAL_DOUBLE=1"] if double else ["-DDP_REAL_DOUBLE=0"]
+    ensure_gen_cfg()
+    ffi = cffi.FFI()
+    cdef = "".join(preprocess(CORE / h, defines, [CORE]) for h in HEADERS)
+    ffi.cdef(cdef + CDEF_EXTRA)
+    sources = sorted(str(p) for p in CORE.glob("*.c")) + [str(GEN_CFG)]
+    ffi.set_source(
+        f"holdfast_sil.{name}",
+        "".join(f'#include "{h}"\n' for h in HEADERS),
+        sources=sources,
+        include_dirs=[str(CORE)],
+        define_macros=[("DP_REAL_DOUBLE", "1" if double else "0")],
+        extra_compile_args=["-std=c99", "-O2", "-Wall", "-Wextra", "-Wno-unused-parameter"],
+        libraries=["m"],
+    )
+    tmp = BUILD / "cffi" / variant
+    tmp.mkdir(parents=True, exist_ok=True)
+    so = Path(ffi.compile(tmpdir=str(tmp), verbose=False))
+    target = PKG / so.name
+    target.write_bytes(so.read_bytes())
+    return target
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description="build holdfast cffi modules")
+    ap.add_argument("--variant", choices=["double", "float", "all"], default="all")
+    args = ap.parse_args()
+    for v in (["double", "float"] if args.variant == "all" else [args.variant]):
+        print(f"built {build(v)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,115 @@
+"""One configuration, many consumers.
+
+``config/holdfast.toml`` mirrors the C struct ``dp_ctrl_cfg_t`` (firmware/core/dp_ctrl.h) field for field. This
+module is the only place that maps the file onto the struct: ``tools/gen_config.py`` uses it to generate the
+firmware's ``dp_ctrl_default_cfg()``, and the SIL uses it to fill the struct through cffi. Scenario files override
+any key with the same nesting.
+
+Derived fields (never written in the file): ``alloc.n_thr = len(alloc.thr)``, ``alloc.dt_s = dt_s``,
+``law.K_chi = ads.K_chi`` (eq. 34 and eq. 29 share one K_chi), ``thr[i].n_sectors = len(sectors)``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_CONFIG = REPO / "config" / "holdfast.toml"
+
+#: string-valued enum fields -> (C enum prefix, allowed names in C enum order)
+ENUMS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "obs.kind": ("DP_OBS_", ("NONE", "SMDO", "ADO")),
+    "law.kind": ("DP_LAW_", ("FTC", "SFTC", "NITSM")),
+    "law.phidot_mode": ("DP_PHIDOT_", ("PRINTED", "REGULARISED", "DIFF")),
+    "law.theta_mode": ("DP_THETA_", ("PRINTED", "REGULARISED", "OFF")),
+    "law.nitsm_sign": ("DP_NITSM_", ("CORRECTED", "PRINTED")),
+}
+#: integer (non-real) fields
+INTS = {"alloc_enable", "ads.enable", "alloc.n_thr", "alloc.max_iter", "alloc.thr.n_sectors"}
+
+
+class ConfigError(ValueError):
+    """A configuration file or override is malformed."""
+
+
+def deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """Return base updated recursively by over (lists and scalars replace, tables merge)."""
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def load(path: Path | str = DEFAULT_CONFIG, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Load the TOML file, apply overrides, add the derived fields and check the shape."""
+    with open(path, "rb") as fh:
+        cfg = tomllib.load(fh)
+    if overrides:
+        cfg = deep_merge(cfg, overrides)
+    return derive(cfg)
+
+
+def derive(cfg: dict[str, Any]) -> dict[str, Any]:
+    """Add derived fields and validate types (ranges are the firmware's job: dp_ctrl_init checks them)."""
+    cfg = copy.deepcopy(cfg)
+    try:
+        thr = cfg["alloc"]["thr"]
+        cfg["alloc"]["n_thr"] = len(thr)
+        cfg["alloc"]["dt_s"] = cfg["dt_s"]
+        cfg["law"]["K_chi"] = list(cfg["ads"]["K_chi"])
+        for t in thr:
+            sectors = t.get("sectors", [])
+            t["n_sectors"] = len(sectors)
+            t["sectors"] = [{"lo_rad": float(a), "hi_rad": float(b)} for a, b in sectors]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ConfigError(f"configuration is missing or mis-shapes a field: {exc}") from exc
+    for key, (_, names) in ENUMS.items():
+        sect, field = key.split(".")
+        val = cfg[sect][field]
+        if val not in names:
+            raise ConfigError(f"{key} = {val!r}: expected one of {', '.join(names)}")
+    return cfg
+
+
+def enum_value(key: str, name: str) -> int:
+    """Integer value of a string enum field (C enum order)."""
+    return ENUMS[key][1].index(name)
+
+
+def flatten(cfg: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    """Flatten to (C lvalue path, value) pairs, e.g. ('alloc.thr[0].x_m', 23.0), ('model.M[0][1]', 0.0).
+
+    Values are floats, ints or ('enum', C name) tuples; lists become indexed paths.
+    """
+    out: list[tuple[str, Any]] = []
+
+    def walk(obj: Any, path: str, schema_key: str) -> None:
+        if isinstance(obj, dict):
+            for k, v in obj.items():
+                walk(v, f"{path}.{k}" if path else k, f"{schema_key}.{k}" if schema_key else k)
+        elif isinstance(obj, list):
+            for i, v in enumerate(obj):
+                walk(v, f"{path}[{i}]", schema_key)
+        elif isinstance(obj, str):
+            if schema_key not in ENUMS:
+                raise ConfigError(f"{path}: unexpected string {obj!r}")
+            pre, _ = ENUMS[schema_key]
+            out.append((path, ("enum", pre + obj, enum_value(schema_key, obj))))
+        elif isinstance(obj, bool) or schema_key in INTS:
+            out.append((path, int(obj)))
+        elif isinstance(obj, (int, float)):
+            if not math.isfinite(float(obj)):
+                raise ConfigError(f"{path}: not finite")
+            out.append((path, float(obj)))
+        else:
+            raise ConfigError(f"{path}: unsupported value {obj!r}")
+
+    walk(cfg, prefix, "")
+    return out
