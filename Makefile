@@ -28,6 +28,7 @@ include mk/py.mk
 -include mk/cross.mk
 -include mk/node.mk
 -include mk/vm.mk
+-include mk/linux.mk
 
 .PHONY: help test clean
 help:

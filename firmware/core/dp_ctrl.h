@@ -42,10 +42,10 @@ typedef struct {
     dp_real_t dt_s;          /**< control period, s, in (0, 10] (reference: 0.1) */
     dp_model_t model;        /**< M, D (Minv is computed by dp_ctrl_init) */
     dp_obs_cfg_t obs;
-    dp_law_cfg_t law;
+    dp_law_cfg_t law;        /**< law.K_chi is ignored: eq. (34) uses the ADS's K_chi (ads.K_chi) */
     dp_ads_cfg_t ads;
     int alloc_enable;        /**< 1: allocate to thrusters (section 4.2); 0: tau_T = tau_c (section 4.1) */
-    dp_alloc_cfg_t alloc;
+    dp_alloc_cfg_t alloc;    /**< alloc.dt_s must equal dt_s */
     dp_ctrl_limits_t limits;
 } dp_ctrl_cfg_t;
 
@@ -130,7 +130,7 @@ dp_status_t dp_ctrl_reset(dp_ctrl_t *self, const dp_ctrl_in_t *in);
  */
 dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t *out);
 
-/** Fill cfg with the paper's reference ship, gains and holdfast's default limits (config/*.toml mirrors it). */
+/** Fill cfg with the paper's reference ship, gains and holdfast's default limits (generated from config/holdfast.toml by tools/gen_config.py). */
 void dp_ctrl_default_cfg(dp_ctrl_cfg_t *cfg);
 
 #endif /* DP_CTRL_H */

@@ -1,0 +1,337 @@
+/**
+ * @file dp_ctrl.c
+ * @brief The control step of holdfast: nav in -> observer -> law -> ADS -> allocator -> thruster commands out.
+ *
+ * Zhang et al., JMSE 2022, 10, 1034, Figure 2 (structure of the DP system). The equations themselves live in the
+ * modules this file chains: dp_observer.c (7, 8, 16), dp_law.c (25-34, 46, 47), dp_ads.c (29, 30),
+ * dp_alloc.c (42-44). This file owns only the order, the input validation and the safe command.
+ *
+ * tau_T (the "thruster system's actual control vector" of eq. 1) is taken from thruster feedback, B(alpha_fb) f_fb
+ * over the available thrusters, for both the observer (eq. 7) and the ADS (eq. 29); with allocation off it is the
+ * previous tau_c (section 4.1: tau_T = tau_c). See docs/deviations.md D-CTRL-1.
+ *
+ * Phase marks: DP_PHASE_MARK(id) is empty unless a measurement build defines it (tools/wcet), so the marks cost
+ * nothing in a production build.
+ */
+#include "dp_ctrl.h"
+#include "dp_math.h"
+
+#include <string.h>
+
+#ifndef DP_PHASE_MARK
+#define DP_PHASE_MARK(id) ((void)0)
+#endif
+
+/** Phase ids for DP_PHASE_MARK (begin of each phase; DP_PHASE_END closes the last one). */
+enum { DP_PHASE_VALIDATE = 0, DP_PHASE_OBSERVER = 1, DP_PHASE_LAW = 2, DP_PHASE_ALLOC = 3, DP_PHASE_UPDATE = 4,
+       DP_PHASE_END = 5 };
+
+DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 8192u, ctrl_state_fits_8k);
+
+/* ---------------------------------------------------------------------------------------------------------------- */
+
+static uint32_t thr_mask(uint8_t n_thr)
+{
+    return (n_thr >= 32u) ? 0xFFFFFFFFu : ((1u << n_thr) - 1u);
+}
+
+static int rel_equal(dp_real_t a, dp_real_t b)
+{
+    return DP_FABS(a - b) <= DP_R(1e-6) * (DP_FABS(a) + DP_FABS(b));
+}
+
+static dp_status_t check_limits(const dp_ctrl_limits_t *lim)
+{
+    const dp_real_t v[4] = {lim->pos_err_max_m, lim->speed_max_m_s, lim->yaw_rate_max_rad_s, lim->angle_max_rad};
+    if (!dp_all_finite(v, 4u)) {
+        return DP_ERR_NANINF;
+    }
+    if (!(lim->pos_err_max_m > DP_R(0.0)) || !(lim->speed_max_m_s > DP_R(0.0)) ||
+        !(lim->yaw_rate_max_rad_s > DP_R(0.0)) || !(lim->angle_max_rad >= DP_PI)) {
+        return DP_ERR_INVAL;
+    }
+    return DP_OK;
+}
+
+dp_status_t dp_ctrl_init(dp_ctrl_t *self, const dp_ctrl_cfg_t *cfg)
+{
+    dp_status_t st;
+    dp_law_cfg_t law_cfg;
+
+    if ((self == NULL) || (cfg == NULL)) {
+        return DP_ERR_INVAL;
+    }
+    memset(self, 0, sizeof(*self));
+    if (!dp_isfinite(cfg->dt_s)) {
+        return DP_ERR_NANINF;
+    }
+    if (!(cfg->dt_s > DP_R(0.0)) || (cfg->dt_s > DP_R(10.0)) || ((cfg->alloc_enable != 0) && (cfg->alloc_enable != 1))) {
+        return DP_ERR_INVAL;
+    }
+    st = check_limits(&cfg->limits);
+    if (st != DP_OK) {
+        return st;
+    }
+    self->model = cfg->model;
+    st = dp_model_init(&self->model);
+    if (st != DP_OK) {
+        return st;
+    }
+    st = dp_obs_init(&self->obs, &cfg->obs, &self->model);
+    if (st != DP_OK) {
+        return st;
+    }
+    /* eq. (34) uses the K_chi of the ADS (eq. 29): one parameter, one source. */
+    law_cfg = cfg->law;
+    memcpy(law_cfg.K_chi, cfg->ads.K_chi, sizeof(law_cfg.K_chi));
+    st = dp_law_init(&self->law, &law_cfg, &self->model);
+    if (st != DP_OK) {
+        return st;
+    }
+    st = dp_ads_init(&self->ads, &cfg->ads, &self->model);
+    if (st != DP_OK) {
+        return st;
+    }
+    if (cfg->alloc_enable != 0) {
+        if (!rel_equal(cfg->alloc.dt_s, cfg->dt_s)) {
+            return DP_ERR_INVAL;
+        }
+        st = dp_alloc_init(&self->alloc, &cfg->alloc, NULL, NULL);
+        if (st != DP_OK) {
+            return st;
+        }
+    }
+    self->dt_s = cfg->dt_s;
+    self->alloc_enable = cfg->alloc_enable;
+    self->limits = cfg->limits;
+    self->initialised = 1;
+    return DP_OK;
+}
+
+/* ---------------------------------------------------------------------------------------------------------------- */
+
+static uint8_t n_thr_of(const dp_ctrl_t *self)
+{
+    return (self->alloc_enable != 0) ? self->alloc.cfg.n_thr : 0u;
+}
+
+/** Finite check of every input the step reads. */
+static int inputs_finite(const dp_ctrl_t *self, const dp_ctrl_in_t *in)
+{
+    const uint8_t n = n_thr_of(self);
+    return dp_all_finite(in->eta, DP_DOF) && dp_all_finite(in->nu, DP_DOF) && dp_all_finite(in->eta_d, DP_DOF) &&
+           dp_all_finite(in->eta_d_dot, DP_DOF) && dp_all_finite(in->eta_d_ddot, DP_DOF) &&
+           dp_all_finite(in->f_fb_N, n) && dp_all_finite(in->alpha_fb_rad, n);
+}
+
+/** Range check of finite inputs against cfg.limits and the thrusters' magnitude limits (feedback up to 1.5 f_max). */
+static int inputs_in_range(const dp_ctrl_t *self, const dp_ctrl_in_t *in)
+{
+    const dp_ctrl_limits_t *lim = &self->limits;
+    const uint8_t n = n_thr_of(self);
+    uint8_t i;
+
+    if ((DP_FABS(in->eta[0] - in->eta_d[0]) > lim->pos_err_max_m) ||
+        (DP_FABS(in->eta[1] - in->eta_d[1]) > lim->pos_err_max_m)) {
+        return 0;
+    }
+    if ((DP_FABS(in->nu[0]) > lim->speed_max_m_s) || (DP_FABS(in->nu[1]) > lim->speed_max_m_s) ||
+        (DP_FABS(in->nu[2]) > lim->yaw_rate_max_rad_s)) {
+        return 0;
+    }
+    if ((DP_FABS(in->eta_d_dot[0]) > lim->speed_max_m_s) || (DP_FABS(in->eta_d_dot[1]) > lim->speed_max_m_s) ||
+        (DP_FABS(in->eta_d_dot[2]) > lim->yaw_rate_max_rad_s)) {
+        return 0;
+    }
+    if ((DP_FABS(in->eta[2]) > lim->angle_max_rad) || (DP_FABS(in->eta_d[2]) > lim->angle_max_rad)) {
+        return 0;
+    }
+    for (i = 0u; i < n; ++i) {
+        const dp_real_t fmax = self->alloc.cfg.thr[i].f_max_N;
+        if ((DP_FABS(in->f_fb_N[i]) > DP_R(1.5) * fmax) || (DP_FABS(in->alpha_fb_rad[i]) > lim->angle_max_rad)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/** Safe command for a rejected input: hold the previous command; report the states as they stand. */
+static void safe_output(const dp_ctrl_t *self, dp_ctrl_out_t *out)
+{
+    memset(out, 0, sizeof(*out));
+    memcpy(out->f_cmd_N, self->f_cmd_prev_N, sizeof(out->f_cmd_N));
+    memcpy(out->alpha_cmd_rad, self->alpha_cmd_prev_rad, sizeof(out->alpha_cmd_rad));
+    dp_vcopy(out->tau_c, self->tau_c_prev);
+    dp_vcopy(out->chi, self->ads.chi);
+    dp_vcopy(out->L_hat, self->obs.L_hat);
+    out->flags = DP_CTRL_FLAG_REJECTED;
+}
+
+/** tau_T from feedback over the available thrusters (eq. 43 with the actual f, alpha). */
+static void tau_from_feedback(const dp_ctrl_t *self, const dp_ctrl_in_t *in, uint32_t mask, dp_vec3_t tau_T)
+{
+    dp_real_t f[DP_N_THR_MAX];
+    uint8_t i;
+    const uint8_t n = self->alloc.cfg.n_thr;
+
+    for (i = 0u; i < n; ++i) {
+        f[i] = ((mask >> i) & 1u) ? in->f_fb_N[i] : DP_R(0.0);
+    }
+    dp_alloc_tau(&self->alloc.cfg, f, in->alpha_fb_rad, tau_T);
+}
+
+dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t *out)
+{
+    dp_vec3_t tau_T;
+    dp_vec3_t s_do;
+    dp_vec3_t d_hat;
+    dp_vec3_t chi;
+    dp_law_signals_t sig;
+    dp_alloc_info_t info;
+    dp_status_t st = DP_OK;
+    dp_status_t ast = DP_OK;
+    uint32_t mask;
+    int use_ads;
+
+    if ((self == NULL) || (in == NULL) || (out == NULL)) {
+        return DP_ERR_INVAL;
+    }
+    if (!self->initialised) {
+        return DP_ERR_STATE;
+    }
+    use_ads = (self->law.cfg.kind == DP_LAW_FTC) && (self->ads.cfg.enable != 0);
+
+    /* 1. validate: a rejected input changes no state and yields the safe command */
+    DP_PHASE_MARK(DP_PHASE_VALIDATE);
+    if (!inputs_finite(self, in)) {
+        self->n_rej_naninf++;
+        safe_output(self, out);
+        return DP_ERR_NANINF;
+    }
+    if (!inputs_in_range(self, in)) {
+        self->n_rej_range++;
+        safe_output(self, out);
+        return DP_ERR_RANGE;
+    }
+    memset(out, 0, sizeof(*out));
+    mask = in->avail_mask & thr_mask(n_thr_of(self));
+
+    /* 2. tau_T: thruster feedback (section 4.2) or the previous command (section 4.1, tau_T = tau_c) */
+    if (self->alloc_enable != 0) {
+        tau_from_feedback(self, in, mask, tau_T);
+    } else {
+        dp_vcopy(tau_T, self->tau_c_prev);
+    }
+
+    /* 3. observer output, eqs. (7), (8) */
+    DP_PHASE_MARK(DP_PHASE_OBSERVER);
+    dp_obs_output(&self->obs, in->nu, s_do, d_hat);
+
+    /* 4. control law, eqs. (25)-(34) / (46) / (47); chi = 0 unless FTC with ADS */
+    DP_PHASE_MARK(DP_PHASE_LAW);
+    if (use_ads) {
+        dp_vcopy(chi, self->ads.chi);
+    } else {
+        dp_vzero(chi);
+    }
+    dp_law_compute(&self->law, in->eta, in->nu, in->eta_d, in->eta_d_dot, in->eta_d_ddot, s_do, d_hat, chi, tau_T,
+                   self->dt_s, &sig);
+
+    /* 5. allocation, eqs. (42)-(44) */
+    DP_PHASE_MARK(DP_PHASE_ALLOC);
+    if (self->alloc_enable != 0) {
+        ast = dp_alloc_solve(&self->alloc, sig.tau_c, mask, out->f_cmd_N, out->alpha_cmd_rad, &info);
+        out->alloc_iter = info.iterations;
+        out->alloc_converged = info.converged;
+        dp_vcopy(out->tau_alloc, info.tau_achieved);
+        if (ast == DP_ERR_NOT_CONVERGED) {
+            self->n_alloc_cap++;
+            out->flags |= DP_CTRL_FLAG_ALLOC_CAP;
+            st = DP_ERR_NOT_CONVERGED;
+        } else if (ast == DP_ERR_NO_THRUSTER) {
+            self->n_no_thruster++;
+            out->flags |= DP_CTRL_FLAG_NO_THR;
+            st = DP_ERR_NO_THRUSTER;
+        } else if (ast != DP_OK) {
+            /* the law's output is clamped and finite, so this is unreachable; hold the command as for bad input */
+            self->n_rej_naninf++;
+            safe_output(self, out);
+            return ast;
+        }
+        {
+            dp_real_t tref[DP_DOF];
+            uint8_t j;
+            tref[0] = self->alloc.cfg.f_ref_N;
+            tref[1] = self->alloc.cfg.f_ref_N;
+            tref[2] = self->alloc.cfg.f_ref_N * self->alloc.cfg.l_ref_m;
+            for (j = 0u; j < DP_DOF; ++j) {
+                if (DP_FABS(info.residual[j]) > DP_R(0.01) * tref[j]) {
+                    out->flags |= DP_CTRL_FLAG_SATURATED;
+                }
+            }
+        }
+    } else {
+        dp_vcopy(out->tau_alloc, sig.tau_c);
+    }
+    if (sig.tau_clamped) {
+        out->flags |= DP_CTRL_FLAG_TAU_CLAMP;
+    }
+
+    /* 6. state updates: observer (eqs. 7, 16), ADS (eq. 29), law integrals (eqs. 32, 47) */
+    DP_PHASE_MARK(DP_PHASE_UPDATE);
+    dp_obs_update(&self->obs, in->nu, tau_T, self->dt_s);
+    if (use_ads) {
+        dp_ads_update(&self->ads, tau_T, sig.tau_c, self->dt_s);
+    }
+    dp_law_update(&self->law, &sig, self->dt_s);
+
+    dp_vcopy(self->tau_c_prev, sig.tau_c);
+    memcpy(self->f_cmd_prev_N, out->f_cmd_N, sizeof(self->f_cmd_prev_N));
+    memcpy(self->alpha_cmd_prev_rad, out->alpha_cmd_rad, sizeof(self->alpha_cmd_prev_rad));
+    self->n_steps++;
+
+    /* 7. telemetry */
+    dp_vcopy(out->tau_c, sig.tau_c);
+    dp_vcopy(out->tau_T, tau_T);
+    dp_vcopy(out->d_hat, d_hat);
+    dp_vcopy(out->L_hat, self->obs.L_hat);
+    dp_vcopy(out->s_do, s_do);
+    dp_vcopy(out->s_v, sig.s_v);
+    dp_vcopy(out->chi, self->ads.chi);
+    dp_vcopy(out->e_eta, sig.e_eta);
+    dp_vcopy(out->e_v, sig.e_v);
+    dp_vcopy(out->e_v_tilde, sig.e_v_tilde);
+    DP_PHASE_MARK(DP_PHASE_END);
+    return st;
+}
+
+dp_status_t dp_ctrl_reset(dp_ctrl_t *self, const dp_ctrl_in_t *in)
+{
+    if ((self == NULL) || (in == NULL)) {
+        return DP_ERR_INVAL;
+    }
+    if (!self->initialised) {
+        return DP_ERR_STATE;
+    }
+    if (!inputs_finite(self, in)) {
+        return DP_ERR_NANINF;
+    }
+    dp_obs_reset(&self->obs, in->nu);
+    dp_ads_reset(&self->ads);
+    dp_law_reset(&self->law);
+    dp_vzero(self->tau_c_prev);
+    memset(self->f_cmd_prev_N, 0, sizeof(self->f_cmd_prev_N));
+    memset(self->alpha_cmd_prev_rad, 0, sizeof(self->alpha_cmd_prev_rad));
+    if (self->alloc_enable != 0) {
+        const uint8_t n = self->alloc.cfg.n_thr;
+        uint8_t i;
+        dp_real_t f0[DP_N_THR_MAX];
+        for (i = 0u; i < n; ++i) {
+            f0[i] = ((in->avail_mask >> i) & 1u) ? in->f_fb_N[i] : DP_R(0.0);
+        }
+        (void)dp_alloc_reset(&self->alloc, f0, in->alpha_fb_rad);
+        memcpy(self->f_cmd_prev_N, self->alloc.f_prev_N, sizeof(self->f_cmd_prev_N));
+        memcpy(self->alpha_cmd_prev_rad, self->alloc.alpha_prev_rad, sizeof(self->alpha_cmd_prev_rad));
+    }
+    return DP_OK;
+}
