@@ -28,21 +28,17 @@ cp "$busybox" "$stage/bin/busybox"
 cp "$here/init" "$stage/init"
 chmod 0755 "$stage/init" "$stage/bin/busybox"
 
-# Resolve dependencies depth-first so that every module comes after what it needs (modules.dep lists the direct
-# and indirect dependencies of each module; order them by recursion on that list). Depth is bounded by the
-# number of modules in the tree.
+# modules.dep lists every module's dependencies, direct and indirect, the deepest last (modprobe loads them in
+# reverse order): load each module's list reversed, then the module, skipping what is already in the order.
 order=""
 resolve() {
-    name=$1
-    line=$(grep -E "(^|/)$name\.ko(\.xz|\.zst|\.gz)?:" "$moddir/modules.dep" | head -n 1)
-    [ -n "$line" ] || { echo "mkinitramfs: module $name not in $moddir/modules.dep" >&2; exit 1; }
-    path=${line%%:*}
-    deps=${line#*:}
-    for d in $deps; do
-        dn=$(basename "$d"); dn=${dn%%.ko*}
-        resolve "$dn"
+    line=$(grep -E "(^|/)$1\.ko(\.xz|\.zst|\.gz)?:" "$moddir/modules.dep" | head -n 1)
+    [ -n "$line" ] || { echo "mkinitramfs: module $1 not in $moddir/modules.dep" >&2; exit 1; }
+    rev=""
+    for d in ${line#*:}; do rev="$d $rev"; done
+    for path in $rev ${line%%:*}; do
+        case " $order " in *" $path "*) ;; *) order="$order $path" ;; esac
     done
-    case " $order " in *" $path "*) ;; *) order="$order $path" ;; esac
 }
 for m in virtio_pci 9pnet_virtio 9p; do resolve "$m"; done
 

@@ -1,0 +1,100 @@
+"""The simulated hull: the 3-DOF low-frequency model of eq. (1), integrated with fixed-step RK4.
+
+    eta_dot = J(psi) nu                                        (eq. 1, first line)
+    M nu_dot + D nu = tau_T + d,   d = tau_wind + tau_wave + tau_cu   (eq. 1 second line, eq. 2)
+
+with J(psi) = [[cos psi, -sin psi, 0], [sin psi, cos psi, 0], [0, 0, 1]], eta = [x m (north), y m (east),
+psi rad], nu = [u m/s, v m/s, r rad/s]. M and D are the paper's section 4 values (config/holdfast.toml).
+
+The hot loop works on plain Python floats: a 3x3 product on floats is several times faster than numpy on
+arrays of three, and one 500 s run takes 25,000 physics steps of four stages each. ``Vessel.step`` takes the
+thruster force (held over the step) and a callable for the environment, evaluated at every RK4 stage with
+that stage's time and heading, so that the only discretisation error is RK4's own (docs/sil.md shows the
+step-size convergence; tests/python/test_sil_vessel.py checks it against scipy).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+#: d(t, psi, u, v, r) -> (X N, Y N, N N m) in body axes
+LoadFn = Callable[[float, float, float, float, float], tuple[float, float, float]]
+
+
+def _zero_load(t: float, psi: float, u: float, v: float, r: float) -> tuple[float, float, float]:
+    return 0.0, 0.0, 0.0
+
+
+class Vessel:
+    """State and RK4 integrator of eq. (1). State is public: ``eta`` and ``nu`` as lists of three floats."""
+
+    def __init__(self, M: Sequence[Sequence[float]], D: Sequence[Sequence[float]],
+                 eta0: Sequence[float] = (0.0, 0.0, 0.0), nu0: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        m = np.asarray(M, dtype=float)
+        d = np.asarray(D, dtype=float)
+        if m.shape != (3, 3) or d.shape != (3, 3):
+            raise ValueError("M and D must be 3x3")
+        if not (np.all(np.isfinite(m)) and np.all(np.isfinite(d))):
+            raise ValueError("M and D must be finite")
+        if np.any(np.linalg.eigvalsh(0.5 * (m + m.T)) <= 0.0):
+            raise ValueError("M must be positive definite")
+        self.M = m
+        self.D = d
+        # A = -M^-1 D and Minv as flat float tuples for the hot loop: nu_dot = Minv tau + A nu
+        minv = np.linalg.inv(m)
+        self._Minv = tuple(float(x) for x in minv.ravel())
+        self._A = tuple(float(x) for x in (-minv @ d).ravel())
+        self.eta = [float(x) for x in eta0]
+        self.nu = [float(x) for x in nu0]
+        self.t = 0.0
+
+    def deriv(self, t: float, s: Sequence[float], tx: float, ty: float, tn: float,
+              load: LoadFn) -> tuple[float, float, float, float, float, float]:
+        """Right-hand side of eq. (1) for state s = (x, y, psi, u, v, r) and thruster force (tx, ty, tn)."""
+        psi, u, v, r = s[2], s[3], s[4], s[5]
+        dx, dy, dn = load(t, psi, u, v, r)
+        c = math.cos(psi)
+        sn = math.sin(psi)
+        # eq. (2): total force = tau_T + d
+        fx = tx + dx
+        fy = ty + dy
+        fn = tn + dn
+        mi = self._Minv
+        a = self._A
+        # eq. (1): eta_dot = J(psi) nu;  nu_dot = M^-1 (tau - D nu)
+        return (c * u - sn * v,
+                sn * u + c * v,
+                r,
+                mi[0] * fx + mi[1] * fy + mi[2] * fn + a[0] * u + a[1] * v + a[2] * r,
+                mi[3] * fx + mi[4] * fy + mi[5] * fn + a[3] * u + a[4] * v + a[5] * r,
+                mi[6] * fx + mi[7] * fy + mi[8] * fn + a[6] * u + a[7] * v + a[8] * r)
+
+    def step(self, h: float, tau: Sequence[float], load: LoadFn = _zero_load) -> None:
+        """Advance the state by h seconds with classical RK4; tau (body axes) is held over the step."""
+        tx, ty, tn = float(tau[0]), float(tau[1]), float(tau[2])
+        e = self.eta
+        n = self.nu
+        s0 = (e[0], e[1], e[2], n[0], n[1], n[2])
+        t = self.t
+        f = self.deriv
+        k1 = f(t, s0, tx, ty, tn, load)
+        hh = 0.5 * h
+        s1 = tuple(s0[i] + hh * k1[i] for i in range(6))
+        k2 = f(t + hh, s1, tx, ty, tn, load)
+        s2 = tuple(s0[i] + hh * k2[i] for i in range(6))
+        k3 = f(t + hh, s2, tx, ty, tn, load)
+        s3 = tuple(s0[i] + h * k3[i] for i in range(6))
+        k4 = f(t + h, s3, tx, ty, tn, load)
+        h6 = h / 6.0
+        s = [s0[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(6)]
+        self.eta = s[0:3]
+        self.nu = s[3:6]
+        self.t = t + h
+
+    def kinetic_energy(self) -> float:
+        """1/2 nu^T M nu, J (the quantity D dissipates in free decay)."""
+        nu = np.asarray(self.nu)
+        return float(0.5 * nu @ self.M @ nu)
