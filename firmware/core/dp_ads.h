@@ -29,6 +29,7 @@ typedef struct {
     const dp_model_t *model; /**< borrowed */
     dp_vec3_t chi;           /**< ADS state, m/s, m/s, rad/s; chi(0) = 0 (paper) */
     uint32_t n_clamped;      /**< times the chi clamp acted */
+    uint32_t n_rejected;     /**< updates refused (non-finite input or dt_s <= 0): chi unchanged */
 } dp_ads_t;
 
 /** Validate cfg, set chi = 0. Returns DP_OK, DP_ERR_INVAL or DP_ERR_NANINF. */

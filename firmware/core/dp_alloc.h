@@ -94,6 +94,7 @@ typedef struct {
     int8_t ws[DP_QP_N_MAX];                   /**< working set: -1 at lb, +1 at ub, 0 free (warm start) */
     dp_real_t z_prev[DP_QP_N_MAX];            /**< previous solution (warm start of the free variables) */
     dp_alloc_qp_t qp;                         /**< scratch: the current QP */
+    dp_real_t bext_pinv[DP_QP_N_MAX][DP_DOF]; /**< B_ext^+ (scaled), set by init: idle-thruster steering */
     uint32_t n_calls;                         /**< successful solves */
     uint32_t n_cap_hits;                      /**< solves that hit max_iter (returned best feasible iterate) */
     uint32_t n_rejected;                      /**< calls rejected for non-finite input */

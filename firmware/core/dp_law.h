@@ -113,6 +113,7 @@ typedef struct {
     uint32_t n_phidot_reg;   /**< steps where the phi_dot floor acted */
     uint32_t n_tau_clamped;  /**< steps where the tau_max clamp acted */
     uint32_t n_int_clamped;  /**< steps where an integral clamp acted */
+    uint32_t n_rejected;     /**< updates refused (non-finite signal or dt_s <= 0): state unchanged */
 } dp_law_t;
 
 /** Validate cfg and zero all states. DP_OK, DP_ERR_INVAL (NULL/range) or DP_ERR_NANINF. */

@@ -46,6 +46,7 @@ typedef struct {
     dp_vec3_t xi;            /**< auxiliary variable xi of eq. (7), m/s, rad/s */
     dp_vec3_t L_hat;         /**< ADO bound estimate (eq. 16); equals L_d for SMDO */
     uint32_t n_lhat_clamped; /**< times the L_hat clamp acted */
+    uint32_t n_rejected;     /**< updates/resets refused (non-finite input or dt_s <= 0): state unchanged */
 } dp_obs_t;
 
 /**

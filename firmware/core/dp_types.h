@@ -79,7 +79,11 @@ typedef enum {
     DP_ERR_SINGULAR = -4,      /**< a matrix that must be invertible is not (e.g. the inertia matrix M) */
     DP_ERR_NOT_CONVERGED = -5, /**< an iterative solver hit its iteration cap; its output is still valid (feasible) */
     DP_ERR_STATE = -6,         /**< call made in the wrong state (e.g. step before a successful init) */
-    DP_ERR_NO_THRUSTER = -7    /**< no thruster available: the allocator can produce no force */
+    DP_ERR_NO_THRUSTER = -7,   /**< no thruster available: the allocator can produce no force */
+    DP_ERR_CRC = -8,           /**< node: a received frame's checksum or CRC does not match (frame dropped) */
+    DP_ERR_SEQ = -9,           /**< node: a frame's alive counter is repeated or out of sequence (frame dropped) */
+    DP_ERR_AUTH = -10,         /**< node: a command or parameter write is unsigned or wrongly signed (refused) */
+    DP_ERR_FULL = -11          /**< node: an output queue is full (the item is dropped and counted) */
 } dp_status_t;
 
 /* ---------------------------------------------------------------------------------------------------------------- */

@@ -113,3 +113,42 @@ def flatten(cfg: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
 
     walk(cfg, prefix, "")
     return out
+
+
+def _parse_path(path: str) -> list[str | int]:
+    """'alloc.thr[0].x_m' -> ['alloc', 'thr', 0, 'x_m']."""
+    out: list[str | int] = []
+    for part in path.split("."):
+        name, _, rest = part.partition("[")
+        if name:
+            out.append(name)
+        while rest:
+            idx, _, rest = rest.partition("]")
+            out.append(int(idx))
+            rest = rest[1:] if rest.startswith("[") else rest
+    return out
+
+
+def fill_cffi(cstruct: Any, cfg: dict[str, Any]) -> int:
+    """Write every field of the (derived) configuration dict into a cffi ``dp_ctrl_cfg_t *``.
+
+    The struct should first hold ``dp_ctrl_default_cfg()`` so that fields the file does not name keep their
+    firmware defaults. Returns the number of fields written; raises ConfigError for a path the struct lacks.
+    """
+    n = 0
+    for path, value in flatten(cfg):
+        keys = _parse_path(path)
+        obj = cstruct
+        try:
+            for k in keys[:-1]:
+                obj = obj[k] if isinstance(k, int) else getattr(obj, k)
+            last = keys[-1]
+            v = value[2] if isinstance(value, tuple) else value
+            if isinstance(last, int):
+                obj[last] = v
+            else:
+                setattr(obj, last, v)
+        except (AttributeError, IndexError, TypeError, OverflowError) as exc:
+            raise ConfigError(f"{path}: cannot be written to dp_ctrl_cfg_t ({exc})") from exc
+        n += 1
+    return n

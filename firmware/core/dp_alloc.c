@@ -1,0 +1,1069 @@
+/**
+ * @file dp_alloc.c
+ * @brief Thrust allocation, Zhang et al., JMSE 2022, 10, 1034, section 3.3, eqs. (42)-(44), solved per control
+ *        period as a box-constrained convex QP by a bounded primal active-set method (docs/allocation.md).
+ *
+ * One step:
+ *   1. box of eq. (44) for this step, per thruster (thrust magnitude and rate; azimuth rate and forbidden
+ *      sectors), with the idle-thruster steering pin (D-ALLOC-2) and the sector exit pin (D-ALLOC-4);
+ *   2. linearised, scaled configuration matrix A (Johansen et al., ref. [34]; D-ALLOC-1), H, g, c0;
+ *   3. primal active-set solve from the previous step's working set (every iterate feasible, <= max_iter);
+ *   4. clamp to the limits in physical units (removes round-off), commands, exact B(alpha) f, counters.
+ *
+ * Bounds on work (all compile-time): thrusters <= DP_N_THR_MAX, variables <= DP_QP_N_MAX, sectors per thruster
+ * <= DP_N_SECTOR_MAX, active-set iterations <= max_iter <= DP_ALLOC_ITER_MAX, Jacobi sweeps in init <=
+ * DP_ALLOC_JACOBI_SWEEPS. No allocation, no recursion, no VLAs.
+ */
+#include "dp_alloc.h"
+#include "dp_math.h"
+
+#include <string.h>
+
+#define AL_TWO_PI DP_R(6.28318530717958647692)
+
+/** Jacobi sweeps for the 3x3 eigen-decomposition in init (quadratic convergence: 6 are plenty in double). */
+#define DP_ALLOC_JACOBI_SWEEPS 12
+/** Multiplier tolerance of the active-set KKT test, relative to the round-off scale of the gradient (D-ALLOC-5). */
+#define DP_ALLOC_KKT_REL (DP_R(1000.0) * DP_REAL_EPS)
+/** Cholesky pivot floor, relative to the pivot's diagonal entry: smaller pivots mean "not positive definite". */
+#define DP_ALLOC_PIVOT_REL (DP_R(16.0) * DP_REAL_EPS)
+/** Eigenvalues of B_ext B_ext^T below this fraction of the largest are treated as zero in the pseudo-inverse. */
+#define DP_ALLOC_PINV_REL (DP_R(1000.0) * DP_REAL_EPS)
+/** Conditioning guard of init: kappa_bound * n * eps must not exceed this (D-ALLOC-5). */
+#define DP_ALLOC_KAPPA_GUARD DP_R(0.25)
+/** Saturation counter threshold: |residual_j| > this fraction of tau_ref_j. */
+#define DP_ALLOC_SAT_FRAC DP_R(0.01)
+/** Range of thruster coordinates accepted by init, m. */
+#define DP_ALLOC_XY_MAX_M DP_R(1000.0)
+/** Largest thrust accepted by init, N. */
+#define DP_ALLOC_F_MAX_N DP_R(1.0e7)
+
+/* ---- small helpers ------------------------------------------------------------------------------------------ */
+
+/* Angle to [0, 2pi). A value that rounds up to 2pi is returned as 0 (the conservative side for a distance). */
+static dp_real_t al_wrap_2pi(dp_real_t x_rad)
+{
+    dp_real_t r = dp_wrap_pi(x_rad);
+    if (r < DP_R(0.0)) {
+        r += AL_TWO_PI;
+    }
+    if (r >= AL_TWO_PI) {
+        r = DP_R(0.0);
+    }
+    return r;
+}
+
+static dp_real_t al_min(dp_real_t a, dp_real_t b)
+{
+    return (a < b) ? a : b;
+}
+
+static dp_real_t al_max(dp_real_t a, dp_real_t b)
+{
+    return (a > b) ? a : b;
+}
+
+/* Thruster i usable: bit i of the availability mask (bits >= n_thr are ignored). */
+static int al_avail(uint32_t mask, uint8_t i)
+{
+    return ((mask >> i) & 1u) != 0u;
+}
+
+/* ---- forbidden sectors -------------------------------------------------------------------------------------- */
+
+/**
+ * Position of alpha relative to sector s: width w = (hi - lo) mod 2pi, a = (alpha - lo) mod 2pi.
+ * alpha is strictly inside iff 0 < a < w (edges are allowed positions). Returns 1 if inside.
+ * Outputs (rad, >= 0): inside: d_lo = a (cw to lo), d_hi = w - a (ccw to hi);
+ * outside: d_lo = ccw travel until lo is reached (2pi - a, 0 at lo), d_hi = cw travel until hi is reached.
+ */
+static int al_sector_pos(dp_real_t alpha_rad, const dp_sector_t *s, dp_real_t *d_lo, dp_real_t *d_hi)
+{
+    const dp_real_t w = al_wrap_2pi(s->hi_rad - s->lo_rad);
+    dp_real_t a = al_wrap_2pi(alpha_rad - s->lo_rad);
+    if ((a > DP_R(0.0)) && (a < w)) {
+        *d_lo = a;
+        *d_hi = w - a;
+        return 1;
+    }
+    if (!(a > DP_R(0.0))) {
+        a = AL_TWO_PI; /* exactly at lo: ccw 0 to lo, cw the whole free arc to hi */
+    }
+    *d_lo = AL_TWO_PI - a;
+    *d_hi = a - w;
+    return 0;
+}
+
+/**
+ * Azimuth box of thruster i for this step (eq. 44, alpha range as forbidden sectors, D-ALLOC-4):
+ * [-dalpha_max dt, dalpha_max dt], shortened to the free travel before the nearest sector edge each way.
+ * If alpha0 is inside a sector, only motion toward that sector's nearest edge is allowed (*exit_dir = -1 toward
+ * lo, +1 toward hi; 0 if alpha0 is outside every sector). Always lb <= 0 <= ub. Cost: O(DP_N_SECTOR_MAX).
+ */
+static void al_az_box(const dp_alloc_t *self, uint8_t i, dp_real_t *lb, dp_real_t *ub, int *exit_dir)
+{
+    const dp_thruster_cfg_t *t = &self->cfg.thr[i];
+    const dp_real_t step = t->dalpha_max_rad_s * self->cfg.dt_s;
+    const dp_real_t a0 = self->alpha_prev_rad[i];
+    dp_real_t lo = -step;
+    dp_real_t hi = step;
+    uint8_t k;
+    *exit_dir = 0;
+    for (k = 0; (k < t->n_sectors) && (k < DP_N_SECTOR_MAX); ++k) {
+        dp_real_t d_lo;
+        dp_real_t d_hi;
+        if (al_sector_pos(a0, &t->sectors[k], &d_lo, &d_hi) != 0) {
+            /* inside: move only toward the nearest edge; the first sector found inside decides */
+            if (*exit_dir == 0) {
+                *exit_dir = (d_lo <= d_hi) ? -1 : 1;
+            }
+        } else {
+            hi = al_min(hi, d_lo);
+            lo = al_max(lo, -d_hi);
+        }
+    }
+    if (*exit_dir < 0) {
+        hi = al_min(hi, DP_R(0.0));
+    } else if (*exit_dir > 0) {
+        lo = al_max(lo, DP_R(0.0));
+    }
+    *lb = lo;
+    *ub = hi;
+}
+
+/**
+ * Thrust box of thruster i in N for this step (eq. 44): [max(f_min, f0 - df_dn dt), min(f_max, f0 + df_up dt)].
+ * Unavailable: [0, 0]. Inside a forbidden sector: upper end min(., f0) (thrust may only fall). If the rate window
+ * misses [f_min, f_max] (f0 below f_min after a thruster returns from unavailable), the magnitude limit wins:
+ * the box is the point f_min (D-ALLOC-3). Used for the QP box and for the final clamp, so both agree exactly.
+ */
+static void al_thr_box_N(const dp_alloc_t *self, uint8_t i, int avail, int inside, dp_real_t *lo, dp_real_t *hi)
+{
+    const dp_thruster_cfg_t *t = &self->cfg.thr[i];
+    const dp_real_t f0 = self->f_prev_N[i];
+    dp_real_t l;
+    dp_real_t h;
+    if (!avail) {
+        *lo = DP_R(0.0);
+        *hi = DP_R(0.0);
+        return;
+    }
+    /* f_min <= f <= f_max,  df_min <= f - f0 <= df_max  (eq. 44) */
+    l = al_max(t->f_min_N, f0 - t->df_dn_N_s * self->cfg.dt_s);
+    h = al_min(t->f_max_N, f0 + t->df_up_N_s * self->cfg.dt_s);
+    if (inside) {
+        h = al_min(h, al_max(f0, l));
+    }
+    if (h < l) {
+        /* only when f0 < f_min (rate window below the magnitude range): go to f_min */
+        l = t->f_min_N;
+        h = t->f_min_N;
+    }
+    *lo = l;
+    *hi = h;
+}
+
+/**
+ * Idle-thruster steering (D-ALLOC-2): the pinned azimuth step of an idle thruster. The target direction is that
+ * of thruster i's force in u = B_ext^+ tau_s (minimum-norm extended thrust); if |u_i| f_ref <= f_turn it holds
+ * (returns 0). The rotation sense is the shorter one unless a forbidden sector lies on that way before the target
+ * and the other way is free. The result is clamped to [lb, ub] (rate and sector box). Cost: O(DP_DOF + sectors).
+ */
+static dp_real_t al_steer(const dp_alloc_t *self, uint8_t i, const dp_real_t *tau_s, dp_real_t lb, dp_real_t ub)
+{
+    const dp_thruster_cfg_t *t = &self->cfg.thr[i];
+    const dp_real_t a0 = self->alpha_prev_rad[i];
+    dp_real_t ux = DP_R(0.0);
+    dp_real_t uy = DP_R(0.0);
+    dp_real_t e_ccw;
+    dp_real_t e_cw;
+    dp_real_t free_ccw = AL_TWO_PI;
+    dp_real_t free_cw = AL_TWO_PI;
+    dp_real_t step;
+    int ok_ccw;
+    int ok_cw;
+    int j;
+    uint8_t k;
+    /* u = B_ext^+ tau_s  (rows 2i, 2i+1: Fx_i, Fy_i in units of f_ref) */
+    for (j = 0; j < DP_DOF; ++j) {
+        ux += self->bext_pinv[2u * i][j] * tau_s[j];
+        uy += self->bext_pinv[2u * i + 1u][j] * tau_s[j];
+    }
+    if (!(DP_SQRT(ux * ux + uy * uy) * self->cfg.f_ref_N > self->cfg.f_turn_N)) {
+        return DP_R(0.0);
+    }
+    /* e_ccw = (atan2(uy, ux) - alpha0) mod 2pi, e_cw = 2pi - e_ccw */
+    e_ccw = al_wrap_2pi(DP_ATAN2(uy, ux) - a0);
+    e_cw = AL_TWO_PI - e_ccw;
+    for (k = 0; (k < t->n_sectors) && (k < DP_N_SECTOR_MAX); ++k) {
+        dp_real_t d_lo;
+        dp_real_t d_hi;
+        if (al_sector_pos(a0, &t->sectors[k], &d_lo, &d_hi) == 0) {
+            free_ccw = al_min(free_ccw, d_lo);
+            free_cw = al_min(free_cw, d_hi);
+        }
+    }
+    ok_ccw = e_ccw <= free_ccw;
+    ok_cw = e_cw <= free_cw;
+    if (ok_ccw && ok_cw) {
+        step = (e_ccw <= e_cw) ? e_ccw : -e_cw;
+    } else if (ok_ccw) {
+        step = e_ccw;
+    } else if (ok_cw) {
+        step = -e_cw;
+    } else {
+        /* target inside a sector: the shorter way, stopping at the sector edge (the box stops it) */
+        step = (e_ccw <= e_cw) ? e_ccw : -e_cw;
+    }
+    return dp_sat(step, lb, ub);
+}
+
+/* ---- 3x3 symmetric pseudo-inverse (init only) -------------------------------------------------------------- */
+
+/**
+ * out = pinv(M) (M not modified) for symmetric PSD 3x3 M by cyclic Jacobi rotations (<= DP_ALLOC_JACOBI_SWEEPS sweeps of 3
+ * rotations), eigenvalues below DP_ALLOC_PINV_REL * lambda_max set to zero. M = V diag(l) V^T.
+ */
+static void al_pinv3_sym(dp_real_t M[DP_DOF][DP_DOF], dp_real_t out[DP_DOF][DP_DOF])
+{
+    dp_real_t a[DP_DOF][DP_DOF];
+    dp_real_t v[DP_DOF][DP_DOF];
+    dp_real_t lmax = DP_R(0.0);
+    int sweep;
+    int p;
+    int q;
+    int r;
+    for (p = 0; p < DP_DOF; ++p) {
+        for (q = 0; q < DP_DOF; ++q) {
+            a[p][q] = M[p][q];
+            v[p][q] = (p == q) ? DP_R(1.0) : DP_R(0.0);
+        }
+    }
+    for (sweep = 0; sweep < DP_ALLOC_JACOBI_SWEEPS; ++sweep) {
+        const dp_real_t off = DP_FABS(a[0][1]) + DP_FABS(a[0][2]) + DP_FABS(a[1][2]);
+        const dp_real_t dia = DP_FABS(a[0][0]) + DP_FABS(a[1][1]) + DP_FABS(a[2][2]);
+        if (!(off > DP_REAL_EPS * DP_REAL_EPS * dia)) {
+            break;
+        }
+        for (p = 0; p < DP_DOF - 1; ++p) {
+            for (q = p + 1; q < DP_DOF; ++q) {
+                dp_real_t theta;
+                dp_real_t tt;
+                dp_real_t c;
+                dp_real_t s;
+                if (!(DP_FABS(a[p][q]) > DP_R(0.0))) {
+                    continue;
+                }
+                /* theta = (a_qq - a_pp) / (2 a_pq), t = sgn(theta) / (|theta| + sqrt(theta^2 + 1)) */
+                theta = (a[q][q] - a[p][p]) / (DP_R(2.0) * a[p][q]);
+                tt = DP_R(1.0) / (DP_FABS(theta) + DP_SQRT(theta * theta + DP_R(1.0)));
+                if (theta < DP_R(0.0)) {
+                    tt = -tt;
+                }
+                c = DP_R(1.0) / DP_SQRT(tt * tt + DP_R(1.0));
+                s = tt * c;
+                /* A <- J^T A J, V <- V J */
+                for (r = 0; r < DP_DOF; ++r) {
+                    const dp_real_t arp = a[r][p];
+                    const dp_real_t arq = a[r][q];
+                    a[r][p] = c * arp - s * arq;
+                    a[r][q] = s * arp + c * arq;
+                }
+                for (r = 0; r < DP_DOF; ++r) {
+                    const dp_real_t apr = a[p][r];
+                    const dp_real_t aqr = a[q][r];
+                    a[p][r] = c * apr - s * aqr;
+                    a[q][r] = s * apr + c * aqr;
+                }
+                for (r = 0; r < DP_DOF; ++r) {
+                    const dp_real_t vrp = v[r][p];
+                    const dp_real_t vrq = v[r][q];
+                    v[r][p] = c * vrp - s * vrq;
+                    v[r][q] = s * vrp + c * vrq;
+                }
+            }
+        }
+    }
+    for (p = 0; p < DP_DOF; ++p) {
+        lmax = al_max(lmax, a[p][p]);
+    }
+    for (p = 0; p < DP_DOF; ++p) {
+        for (q = 0; q < DP_DOF; ++q) {
+            dp_real_t acc = DP_R(0.0);
+            for (r = 0; r < DP_DOF; ++r) {
+                if (a[r][r] > DP_ALLOC_PINV_REL * lmax) {
+                    acc += v[p][r] * v[q][r] / a[r][r];
+                }
+            }
+            out[p][q] = acc;
+        }
+    }
+}
+
+/**
+ * B_ext^+ = B_ext^T pinv(B_ext B_ext^T), B_ext the scaled 3 x 2n matrix of extended thrust (Fx_i, Fy_i):
+ * column Fx_i = [1, 0, -y_i / l_ref], column Fy_i = [0, 1, x_i / l_ref] (tau / tau_ref = B_ext u / f_ref).
+ */
+static void al_bext_pinv(dp_alloc_t *self)
+{
+    dp_real_t bt[DP_QP_N_MAX][DP_DOF];
+    dp_real_t m[DP_DOF][DP_DOF];
+    dp_real_t mp[DP_DOF][DP_DOF];
+    const uint8_t n = self->cfg.n_thr;
+    const dp_real_t l = self->cfg.l_ref_m;
+    uint8_t i;
+    int p;
+    int q;
+    memset(bt, 0, sizeof(bt));
+    for (i = 0; i < n; ++i) {
+        bt[2u * i][0] = DP_R(1.0);
+        bt[2u * i][2] = -self->cfg.thr[i].y_m / l;
+        bt[2u * i + 1u][1] = DP_R(1.0);
+        bt[2u * i + 1u][2] = self->cfg.thr[i].x_m / l;
+    }
+    for (p = 0; p < DP_DOF; ++p) {
+        for (q = 0; q < DP_DOF; ++q) {
+            dp_real_t acc = DP_R(0.0);
+            for (i = 0; i < 2u * n; ++i) {
+                acc += bt[i][p] * bt[i][q];
+            }
+            m[p][q] = acc;
+        }
+    }
+    al_pinv3_sym(m, mp);
+    memset(self->bext_pinv, 0, sizeof(self->bext_pinv));
+    for (i = 0; i < 2u * n; ++i) {
+        for (q = 0; q < DP_DOF; ++q) {
+            dp_real_t acc = DP_R(0.0);
+            for (p = 0; p < DP_DOF; ++p) {
+                acc += bt[i][p] * mp[p][q];
+            }
+            self->bext_pinv[i][q] = acc;
+        }
+    }
+}
+
+/* ---- dense kernels of the active-set solver ------------------------------------------------------------------ */
+
+/**
+ * In-place Cholesky L L^T of the leading nf x nf block of m (lower triangle used and overwritten).
+ * Returns 0, or -1 if a pivot is not positive beyond DP_ALLOC_PIVOT_REL of its diagonal entry. O(nf^3 / 6).
+ */
+static int al_chol(dp_real_t m[DP_QP_N_MAX][DP_QP_N_MAX], uint8_t nf)
+{
+    uint8_t j;
+    uint8_t k;
+    uint8_t r;
+    for (j = 0; j < nf; ++j) {
+        /* l_jj = sqrt(m_jj - sum_k l_jk^2) */
+        dp_real_t d = m[j][j];
+        for (k = 0; k < j; ++k) {
+            d -= m[j][k] * m[j][k];
+        }
+        if (!(d > DP_ALLOC_PIVOT_REL * DP_FABS(m[j][j]))) {
+            return -1;
+        }
+        d = DP_SQRT(d);
+        m[j][j] = d;
+        /* l_rj = (m_rj - sum_k l_rk l_jk) / l_jj */
+        for (r = (uint8_t)(j + 1u); r < nf; ++r) {
+            dp_real_t s = m[r][j];
+            for (k = 0; k < j; ++k) {
+                s -= m[r][k] * m[j][k];
+            }
+            m[r][j] = s / d;
+        }
+    }
+    return 0;
+}
+
+/* Solve L L^T x = b in place (b <- x), L from al_chol. O(nf^2). */
+static void al_chol_solve(const dp_real_t l[DP_QP_N_MAX][DP_QP_N_MAX], uint8_t nf, dp_real_t *b)
+{
+    uint8_t j;
+    uint8_t k;
+    for (j = 0; j < nf; ++j) {
+        dp_real_t s = b[j];
+        for (k = 0; k < j; ++k) {
+            s -= l[j][k] * b[k];
+        }
+        b[j] = s / l[j][j];
+    }
+    for (j = nf; j > 0u; --j) {
+        const uint8_t jj = (uint8_t)(j - 1u);
+        dp_real_t s = b[jj];
+        for (k = (uint8_t)(jj + 1u); k < nf; ++k) {
+            s -= l[k][jj] * b[k];
+        }
+        b[jj] = s / l[jj][jj];
+    }
+}
+
+/* Variable i fixed by its box (lb == ub, written without ==: -Wfloat-equal). */
+static int al_fixed(const dp_alloc_qp_t *qp, uint8_t i)
+{
+    return !(qp->lb[i] < qp->ub[i]);
+}
+
+/**
+ * Warm start: project z onto the box; fixed variables join the working set at lb; a variable hinted at a bound
+ * by ws (-1 / +1) is moved onto that bound (always feasible); anything else is free (ws = 0). O(n).
+ */
+static void al_ws_start(const dp_alloc_qp_t *qp, dp_real_t *z, int8_t *ws)
+{
+    uint8_t i;
+    for (i = 0; (i < qp->n) && (i < DP_QP_N_MAX); ++i) {
+        if (!dp_isfinite(z[i])) {
+            z[i] = DP_R(0.0);
+        }
+        z[i] = dp_sat(z[i], qp->lb[i], qp->ub[i]);
+        if (al_fixed(qp, i)) {
+            ws[i] = -1;
+            z[i] = qp->lb[i];
+        } else if (ws[i] < 0) {
+            ws[i] = -1;
+            z[i] = qp->lb[i];
+        } else if (ws[i] > 0) {
+            ws[i] = 1;
+            z[i] = qp->ub[i];
+        } else {
+            ws[i] = 0;
+        }
+    }
+}
+
+/**
+ * Ratio test along p from z over the free variables: largest t in [0, 1] keeping lb <= z + t p <= ub.
+ * Returns the index of the first blocking variable (ties: lowest index) and its side in *side (-1 lb, +1 ub),
+ * or n if the full step is feasible (*t = 1). O(n).
+ */
+static uint8_t al_ratio(const dp_alloc_qp_t *qp, const dp_real_t *z, const dp_real_t *p, const int8_t *ws,
+                        dp_real_t *t, int8_t *side)
+{
+    uint8_t i;
+    uint8_t blk = qp->n;
+    dp_real_t tmin = DP_R(1.0);
+    *side = 0;
+    for (i = 0; (i < qp->n) && (i < DP_QP_N_MAX); ++i) {
+        dp_real_t ti;
+        int8_t si;
+        if (ws[i] != 0) {
+            continue;
+        }
+        if (p[i] < DP_R(0.0)) {
+            ti = (qp->lb[i] - z[i]) / p[i];
+            si = -1;
+        } else if (p[i] > DP_R(0.0)) {
+            ti = (qp->ub[i] - z[i]) / p[i];
+            si = 1;
+        } else {
+            continue;
+        }
+        ti = al_max(ti, DP_R(0.0));
+        if (ti < tmin) {
+            tmin = ti;
+            blk = i;
+            *side = si;
+        }
+    }
+    *t = tmin;
+    return blk;
+}
+
+/**
+ * KKT test at a stationary point of the working set: gradient gr = H z + g; a bound in ws is right if its
+ * multiplier is >= -tol_i (lower: lambda = gr_i, upper: lambda = -gr_i), tol_i = DP_ALLOC_KKT_REL times the
+ * magnitude |g_i| + sum_j |H_ij z_j| that bounds the round-off of gr_i (D-ALLOC-5). Returns the variable with the
+ * most negative multiplier below -tol_i (never a fixed variable), or n if z is optimal. O(n^2).
+ */
+static uint8_t al_most_negative(const dp_alloc_qp_t *qp, const dp_real_t *z, const int8_t *ws)
+{
+    uint8_t i;
+    uint8_t j;
+    uint8_t worst = qp->n;
+    dp_real_t lmin = DP_R(0.0);
+    for (i = 0; (i < qp->n) && (i < DP_QP_N_MAX); ++i) {
+        dp_real_t gr;
+        dp_real_t mag;
+        dp_real_t lam;
+        if ((ws[i] == 0) || al_fixed(qp, i)) {
+            continue;
+        }
+        /* gr_i = (H z + g)_i */
+        gr = qp->g[i];
+        mag = DP_FABS(qp->g[i]);
+        for (j = 0; j < qp->n; ++j) {
+            gr += qp->H[i][j] * z[j];
+            mag += DP_FABS(qp->H[i][j] * z[j]);
+        }
+        lam = (ws[i] < 0) ? gr : -gr;
+        if ((lam < -DP_ALLOC_KKT_REL * mag) && (lam < lmin)) {
+            lmin = lam;
+            worst = i;
+        }
+    }
+    return worst;
+}
+
+/* ---- solver ---------------------------------------------------------------------------------------------------- */
+
+/*
+ * Primal active-set method for min 1/2 z^T H z + g^T z, lb <= z <= ub (Nocedal & Wright, Algorithm 16.3, with
+ * bounds as the only constraints). Per iteration: reduced minimiser on the free set F with the working set W
+ * held at its bounds,  H_FF z*_F = -(g_F + H_FW z_W)  (Cholesky), then either a blocked step (ratio test, the
+ * blocking bound joins W) or, at the full step, the KKT test (the most negative multiplier leaves W).
+ */
+dp_status_t dp_alloc_qp_solve(const dp_alloc_qp_t *qp, uint16_t max_iter, dp_real_t *z, int8_t *ws,
+                              uint16_t *iters)
+{
+    dp_real_t m[DP_QP_N_MAX][DP_QP_N_MAX];
+    dp_real_t rhs[DP_QP_N_MAX];
+    dp_real_t p[DP_QP_N_MAX];
+    uint8_t fidx[DP_QP_N_MAX];
+    uint16_t it = 0;
+    uint16_t cap;
+    uint8_t n;
+    uint8_t i;
+    uint8_t j;
+
+    if ((qp == NULL) || (z == NULL) || (ws == NULL) || (iters == NULL) || (qp->n == 0u) ||
+        (qp->n > DP_QP_N_MAX)) {
+        return DP_ERR_INVAL;
+    }
+    n = qp->n;
+    cap = (max_iter > DP_ALLOC_ITER_MAX) ? (uint16_t)DP_ALLOC_ITER_MAX : max_iter;
+    al_ws_start(qp, z, ws);
+    *iters = 0;
+
+    while (it < cap) {
+        uint8_t nf = 0;
+        uint8_t blk;
+        int8_t side;
+        dp_real_t t;
+        ++it;
+        *iters = it;
+        /* free set F and the reduced system  H_FF z*_F = -(g_F + H_FW z_W) */
+        for (i = 0; i < n; ++i) {
+            if (ws[i] == 0) {
+                fidx[nf] = i;
+                ++nf;
+            }
+        }
+        for (i = 0; i < nf; ++i) {
+            const uint8_t fi = fidx[i];
+            dp_real_t r = -qp->g[fi];
+            for (j = 0; j < n; ++j) {
+                if (ws[j] != 0) {
+                    r -= qp->H[fi][j] * z[j];
+                }
+            }
+            rhs[i] = r;
+            for (j = 0; j <= i; ++j) {
+                m[i][j] = qp->H[fi][fidx[j]];
+            }
+        }
+        if (al_chol(m, nf) != 0) {
+            return DP_ERR_SINGULAR;
+        }
+        al_chol_solve((const dp_real_t(*)[DP_QP_N_MAX])m, nf, rhs);
+        /* p = z* - z on F, 0 on W */
+        for (i = 0; i < n; ++i) {
+            p[i] = DP_R(0.0);
+        }
+        for (i = 0; i < nf; ++i) {
+            p[fidx[i]] = rhs[i] - z[fidx[i]];
+        }
+        blk = al_ratio(qp, z, p, ws, &t, &side);
+        if (blk < n) {
+            /* blocked step: z <- z + t p (kept inside the box against round-off), blocking bound joins W */
+            for (i = 0; i < nf; ++i) {
+                const uint8_t fi = fidx[i];
+                z[fi] = dp_sat(z[fi] + t * p[fi], qp->lb[fi], qp->ub[fi]);
+            }
+            z[blk] = (side < 0) ? qp->lb[blk] : qp->ub[blk];
+            ws[blk] = side;
+            continue;
+        }
+        /* full step: stationary on W */
+        for (i = 0; i < nf; ++i) {
+            const uint8_t fi = fidx[i];
+            z[fi] = dp_sat(rhs[i], qp->lb[fi], qp->ub[fi]);
+        }
+        blk = al_most_negative(qp, z, ws);
+        if (blk >= n) {
+            return DP_OK;
+        }
+        ws[blk] = 0;
+    }
+    return DP_ERR_NOT_CONVERGED;
+}
+
+/* ---- configuration --------------------------------------------------------------------------------------------- */
+
+static int al_in(dp_real_t x, dp_real_t lo_excl, dp_real_t hi_incl)
+{
+    return (x > lo_excl) && (x <= hi_incl);
+}
+
+/* Validate cfg (ranges of dp_alloc.h). DP_ERR_NANINF for a non-finite value, DP_ERR_INVAL for a range. */
+static dp_status_t al_check_cfg(const dp_alloc_cfg_t *cfg)
+{
+    uint8_t i;
+    uint8_t k;
+    int j;
+    dp_real_t dmin = DP_REAL_MAX;
+    dp_real_t dmax = DP_R(0.0);
+    dp_real_t wmax = DP_R(0.0);
+    dp_real_t af2 = DP_R(0.0);
+    dp_real_t fmax_min = DP_REAL_MAX;
+    dp_real_t kappa;
+
+    if ((cfg->n_thr < 1u) || (cfg->n_thr > DP_N_THR_MAX) || (cfg->max_iter < 1u) ||
+        (cfg->max_iter > DP_ALLOC_ITER_MAX)) {
+        return DP_ERR_INVAL;
+    }
+    if (!dp_isfinite(cfg->dt_s) || !dp_isfinite(cfg->f_ref_N) || !dp_isfinite(cfg->l_ref_m) ||
+        !dp_isfinite(cfg->f_turn_N)) {
+        return DP_ERR_NANINF;
+    }
+    for (j = 0; j < DP_DOF; ++j) {
+        if (!dp_isfinite(cfg->W[j])) {
+            return DP_ERR_NANINF;
+        }
+    }
+    for (i = 0; i < cfg->n_thr; ++i) {
+        const dp_thruster_cfg_t *t = &cfg->thr[i];
+        if (!dp_isfinite(cfg->Q[i]) || !dp_isfinite(cfg->U[i]) || !dp_isfinite(t->x_m) || !dp_isfinite(t->y_m) ||
+            !dp_isfinite(t->f_min_N) || !dp_isfinite(t->f_max_N) || !dp_isfinite(t->df_up_N_s) ||
+            !dp_isfinite(t->df_dn_N_s) || !dp_isfinite(t->dalpha_max_rad_s)) {
+            return DP_ERR_NANINF;
+        }
+        if (t->n_sectors > DP_N_SECTOR_MAX) {
+            return DP_ERR_INVAL;
+        }
+        for (k = 0; k < t->n_sectors; ++k) {
+            if (!dp_isfinite(t->sectors[k].lo_rad) || !dp_isfinite(t->sectors[k].hi_rad)) {
+                return DP_ERR_NANINF;
+            }
+        }
+    }
+    if (!al_in(cfg->dt_s, DP_R(0.0), DP_R(10.0)) || !(cfg->f_ref_N > DP_R(0.0)) || !(cfg->l_ref_m > DP_R(0.0)) ||
+        !(cfg->f_turn_N >= DP_R(0.0))) {
+        return DP_ERR_INVAL;
+    }
+    for (j = 0; j < DP_DOF; ++j) {
+        if (!al_in(cfg->W[j], DP_R(0.0), DP_R(1.0e9))) {
+            return DP_ERR_INVAL;
+        }
+        wmax = al_max(wmax, cfg->W[j]);
+    }
+    for (i = 0; i < cfg->n_thr; ++i) {
+        const dp_thruster_cfg_t *t = &cfg->thr[i];
+        dp_real_t fr;
+        dp_real_t rr;
+        if (!al_in(cfg->Q[i], DP_R(0.0), DP_R(1.0e6)) || !al_in(cfg->U[i], DP_R(0.0), DP_R(1.0e6))) {
+            return DP_ERR_INVAL;
+        }
+        if ((DP_FABS(t->x_m) > DP_ALLOC_XY_MAX_M) || (DP_FABS(t->y_m) > DP_ALLOC_XY_MAX_M) ||
+            !(t->f_min_N >= DP_R(0.0)) || !(t->f_max_N > t->f_min_N) || (t->f_max_N > DP_ALLOC_F_MAX_N) ||
+            !(t->df_up_N_s > DP_R(0.0)) || !(t->df_dn_N_s > DP_R(0.0)) || !(t->dalpha_max_rad_s > DP_R(0.0))) {
+            return DP_ERR_INVAL;
+        }
+        for (k = 0; k < t->n_sectors; ++k) {
+            const dp_sector_t *s = &t->sectors[k];
+            const dp_real_t w = al_wrap_2pi(s->hi_rad - s->lo_rad);
+            /* edges in [-pi, pi], width in (0, 2pi) */
+            if ((DP_FABS(s->lo_rad) > DP_PI) || (DP_FABS(s->hi_rad) > DP_PI) || !(w > DP_R(0.0))) {
+                return DP_ERR_INVAL;
+            }
+        }
+        /* sectors of one thruster must not overlap (two arcs overlap iff one starts inside the other) */
+        for (k = 0; k < t->n_sectors; ++k) {
+            uint8_t m;
+            for (m = 0; m < t->n_sectors; ++m) {
+                const dp_sector_t *sk = &t->sectors[k];
+                const dp_sector_t *sm = &t->sectors[m];
+                if ((m != k) &&
+                    (al_wrap_2pi(sm->lo_rad - sk->lo_rad) < al_wrap_2pi(sk->hi_rad - sk->lo_rad))) {
+                    return DP_ERR_INVAL;
+                }
+            }
+        }
+        fmax_min = al_min(fmax_min, t->f_max_N);
+        dmin = al_min(dmin, al_min(cfg->Q[i], cfg->U[i]));
+        dmax = al_max(dmax, al_max(cfg->Q[i], cfg->U[i]));
+        /* ||A||_F^2 bound: thrust column + azimuth column (f_lin <= f_max) of thruster i */
+        fr = t->f_max_N / cfg->f_ref_N;
+        rr = (t->x_m * t->x_m + t->y_m * t->y_m) / (cfg->l_ref_m * cfg->l_ref_m);
+        af2 += (DP_R(1.0) + fr * fr) * (DP_R(1.0) + rr);
+    }
+    if (!(cfg->f_turn_N < fmax_min)) {
+        return DP_ERR_INVAL;
+    }
+    /* kappa(H) <= (max(Q,U) + max(W) ||A||_F^2) / min(Q,U): Cholesky must not fail in dp_real_t (D-ALLOC-5) */
+    kappa = (dmax + wmax * af2) / dmin;
+    if (!(kappa * DP_R(2.0) * (dp_real_t)cfg->n_thr * DP_REAL_EPS <= DP_ALLOC_KAPPA_GUARD)) {
+        return DP_ERR_INVAL;
+    }
+    return DP_OK;
+}
+
+/* Seed f_prev / alpha_prev (NULL: 0) and clear the warm start. Arrays already validated finite. */
+static void al_seed(dp_alloc_t *self, const dp_real_t *f0_N, const dp_real_t *alpha0_rad)
+{
+    uint8_t i;
+    memset(self->f_prev_N, 0, sizeof(self->f_prev_N));
+    memset(self->alpha_prev_rad, 0, sizeof(self->alpha_prev_rad));
+    memset(self->ws, 0, sizeof(self->ws));
+    memset(self->z_prev, 0, sizeof(self->z_prev));
+    for (i = 0; i < self->cfg.n_thr; ++i) {
+        const dp_thruster_cfg_t *t = &self->cfg.thr[i];
+        const dp_real_t f = (f0_N != NULL) ? f0_N[i] : DP_R(0.0);
+        self->f_prev_N[i] = dp_sat(f, t->f_min_N, t->f_max_N);
+        self->alpha_prev_rad[i] = (alpha0_rad != NULL) ? dp_wrap_pi(alpha0_rad[i]) : DP_R(0.0);
+        self->z_prev[i] = self->f_prev_N[i] / self->cfg.f_ref_N;
+    }
+}
+
+dp_status_t dp_alloc_init(dp_alloc_t *self, const dp_alloc_cfg_t *cfg, const dp_real_t *f0_N,
+                          const dp_real_t *alpha0_rad)
+{
+    dp_status_t st;
+    if ((self == NULL) || (cfg == NULL)) {
+        return DP_ERR_INVAL;
+    }
+    st = al_check_cfg(cfg);
+    if (st != DP_OK) {
+        return st;
+    }
+    if (((f0_N != NULL) && !dp_all_finite(f0_N, cfg->n_thr)) ||
+        ((alpha0_rad != NULL) && !dp_all_finite(alpha0_rad, cfg->n_thr))) {
+        return DP_ERR_NANINF;
+    }
+    memset(self, 0, sizeof(*self));
+    self->cfg = *cfg;
+    al_seed(self, f0_N, alpha0_rad);
+    al_bext_pinv(self);
+    return DP_OK;
+}
+
+dp_status_t dp_alloc_reset(dp_alloc_t *self, const dp_real_t *f0_N, const dp_real_t *alpha0_rad)
+{
+    if ((self == NULL) || (self->cfg.n_thr < 1u) || (self->cfg.n_thr > DP_N_THR_MAX)) {
+        return DP_ERR_INVAL;
+    }
+    if (((f0_N != NULL) && !dp_all_finite(f0_N, self->cfg.n_thr)) ||
+        ((alpha0_rad != NULL) && !dp_all_finite(alpha0_rad, self->cfg.n_thr))) {
+        return DP_ERR_NANINF;
+    }
+    al_seed(self, f0_N, alpha0_rad);
+    return DP_OK;
+}
+
+/* ---- QP construction ------------------------------------------------------------------------------------------- */
+
+dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t avail_mask)
+{
+    dp_alloc_qp_t *qp;
+    dp_real_t tref[DP_DOF];
+    dp_real_t d[DP_QP_N_MAX];
+    uint8_t nt;
+    uint8_t n;
+    uint8_t i;
+    uint8_t j;
+    int r;
+
+    if ((self == NULL) || (tau_c_N == NULL) || (self->cfg.n_thr < 1u) || (self->cfg.n_thr > DP_N_THR_MAX)) {
+        return DP_ERR_INVAL;
+    }
+    if (!dp_all_finite(tau_c_N, DP_DOF)) {
+        return DP_ERR_NANINF;
+    }
+    qp = &self->qp;
+    nt = self->cfg.n_thr;
+    n = (uint8_t)(2u * nt);
+    memset(qp, 0, sizeof(*qp));
+    qp->n = n;
+    /* tau_ref = (f_ref, f_ref, f_ref l_ref);  tau_s = tau_c / tau_ref */
+    tref[0] = self->cfg.f_ref_N;
+    tref[1] = self->cfg.f_ref_N;
+    tref[2] = self->cfg.f_ref_N * self->cfg.l_ref_m;
+    for (r = 0; r < DP_DOF; ++r) {
+        qp->tau_s[r] = tau_c_N[r] / tref[r];
+    }
+
+    for (i = 0; i < nt; ++i) {
+        const dp_thruster_cfg_t *t = &self->cfg.thr[i];
+        const int av = al_avail(avail_mask, i);
+        const dp_real_t f0 = self->f_prev_N[i];
+        const uint8_t ia = (uint8_t)(nt + i);
+        dp_real_t flo;
+        dp_real_t fhi;
+        dp_real_t alb;
+        dp_real_t aub;
+        dp_real_t a;
+        dp_real_t ca;
+        dp_real_t sa;
+        int exit_dir;
+        int pinned;
+
+        /* azimuth box: rate and sectors (eq. 44) */
+        al_az_box(self, i, &alb, &aub, &exit_dir);
+        al_thr_box_N(self, i, av, exit_dir != 0, &flo, &fhi);
+        if (!av) {
+            /* unavailable: f = 0 at once, azimuth held */
+            alb = DP_R(0.0);
+            aub = DP_R(0.0);
+        } else if (exit_dir != 0) {
+            /* inside a forbidden sector: full rate toward the nearest edge (D-ALLOC-4) */
+            const dp_real_t s = (exit_dir < 0) ? alb : aub;
+            alb = s;
+            aub = s;
+        } else if (f0 < self->cfg.f_turn_N) {
+            /* idle: pinned steering step (D-ALLOC-2) */
+            const dp_real_t s = al_steer(self, i, qp->tau_s, alb, aub);
+            alb = s;
+            aub = s;
+        }
+        qp->lb[i] = flo / self->cfg.f_ref_N;
+        qp->ub[i] = fhi / self->cfg.f_ref_N;
+        qp->lb[ia] = alb;
+        qp->ub[ia] = aub;
+        d[i] = self->cfg.Q[i];
+        d[ia] = self->cfg.U[i];
+
+        pinned = !(alb < aub);
+        /*
+         * Thrust column: tau_i / tau_ref = [cos a, sin a, (x sin a - y cos a) / l_ref] z_f  (eq. 43), evaluated at
+         * a = alpha0 + dalpha for a pinned azimuth (exact), else at alpha0 (linearisation point, D-ALLOC-1).
+         */
+        a = pinned ? (self->alpha_prev_rad[i] + alb) : self->alpha_prev_rad[i];
+        ca = DP_COS(a);
+        sa = DP_SIN(a);
+        qp->A[0][i] = ca;
+        qp->A[1][i] = sa;
+        qp->A[2][i] = (t->x_m * sa - t->y_m * ca) / self->cfg.l_ref_m;
+        if (!pinned) {
+            /* G_i = f_lin dB_i/da = f_lin [-sin a, cos a, x cos a + y sin a],  f_lin = max(f0, f_turn)  (D-ALLOC-1) */
+            const dp_real_t fl = al_max(f0, self->cfg.f_turn_N) / self->cfg.f_ref_N;
+            qp->A[0][ia] = -fl * sa;
+            qp->A[1][ia] = fl * ca;
+            qp->A[2][ia] = fl * (t->x_m * ca + t->y_m * sa) / self->cfg.l_ref_m;
+        }
+    }
+
+    /* H = 2 (diag(Q, U) + A^T W A),  g = -2 A^T W tau_s,  c0 = tau_s^T W tau_s */
+    for (i = 0; i < n; ++i) {
+        dp_real_t gi = DP_R(0.0);
+        for (j = 0; j <= i; ++j) {
+            dp_real_t h = DP_R(0.0);
+            for (r = 0; r < DP_DOF; ++r) {
+                h += qp->A[r][i] * self->cfg.W[r] * qp->A[r][j];
+            }
+            if (i == j) {
+                h += d[i];
+            }
+            qp->H[i][j] = DP_R(2.0) * h;
+            qp->H[j][i] = qp->H[i][j];
+        }
+        for (r = 0; r < DP_DOF; ++r) {
+            gi += qp->A[r][i] * self->cfg.W[r] * qp->tau_s[r];
+        }
+        qp->g[i] = DP_R(-2.0) * gi;
+    }
+    qp->c0 = DP_R(0.0);
+    for (r = 0; r < DP_DOF; ++r) {
+        qp->c0 += self->cfg.W[r] * qp->tau_s[r] * qp->tau_s[r];
+    }
+    return DP_OK;
+}
+
+/* ---- forces ---------------------------------------------------------------------------------------------------- */
+
+/* tau = sum_i f_i [cos a_i, sin a_i, x_i sin a_i - y_i cos a_i]  (eq. 43, s = 0) */
+void dp_alloc_tau(const dp_alloc_cfg_t *cfg, const dp_real_t *f_N, const dp_real_t *alpha_rad, dp_vec3_t tau)
+{
+    uint8_t i;
+    tau[0] = DP_R(0.0);
+    tau[1] = DP_R(0.0);
+    tau[2] = DP_R(0.0);
+    for (i = 0; (i < cfg->n_thr) && (i < DP_N_THR_MAX); ++i) {
+        const dp_real_t c = DP_COS(alpha_rad[i]);
+        const dp_real_t s = DP_SIN(alpha_rad[i]);
+        tau[0] += f_N[i] * c;
+        tau[1] += f_N[i] * s;
+        tau[2] += f_N[i] * (cfg->thr[i].x_m * s - cfg->thr[i].y_m * c);
+    }
+}
+
+/* Cost of the QP at z, in the direct form sum Q z_f^2 + sum U dalpha^2 + sum W (tau_s - A z)^2 (no cancellation). */
+static dp_real_t al_cost(const dp_alloc_t *self, const dp_real_t *z)
+{
+    const dp_alloc_qp_t *qp = &self->qp;
+    const uint8_t nt = self->cfg.n_thr;
+    dp_real_t c = DP_R(0.0);
+    uint8_t i;
+    int r;
+    for (i = 0; i < nt; ++i) {
+        c += self->cfg.Q[i] * z[i] * z[i] + self->cfg.U[i] * z[nt + i] * z[nt + i];
+    }
+    for (r = 0; r < DP_DOF; ++r) {
+        dp_real_t s = qp->tau_s[r];
+        for (i = 0; i < qp->n; ++i) {
+            s -= qp->A[r][i] * z[i];
+        }
+        c += self->cfg.W[r] * s * s;
+    }
+    return c;
+}
+
+/* Commanded azimuth alpha0 + dalpha, wrapped; a result inside a forbidden sector by round-off snaps to the edge. */
+static dp_real_t al_alpha_cmd(const dp_alloc_t *self, uint8_t i, dp_real_t dalpha)
+{
+    const dp_thruster_cfg_t *t = &self->cfg.thr[i];
+    dp_real_t a = dp_wrap_pi(self->alpha_prev_rad[i] + dalpha);
+    uint8_t k;
+    for (k = 0; (k < t->n_sectors) && (k < DP_N_SECTOR_MAX); ++k) {
+        dp_real_t d_lo;
+        dp_real_t d_hi;
+        dp_real_t d0_lo;
+        dp_real_t d0_hi;
+        /* snap only if alpha0 itself was outside (inside, the exit step may still be inside) */
+        if ((al_sector_pos(a, &t->sectors[k], &d_lo, &d_hi) != 0) &&
+            (al_sector_pos(self->alpha_prev_rad[i], &t->sectors[k], &d0_lo, &d0_hi) == 0)) {
+            a = dp_wrap_pi((d_lo <= d_hi) ? t->sectors[k].lo_rad : t->sectors[k].hi_rad);
+        }
+    }
+    return a;
+}
+
+static void al_fill_info(dp_alloc_info_t *info, const dp_vec3_t tau_c, const dp_vec3_t tau_a, uint16_t it,
+                         uint8_t conv, dp_real_t cost)
+{
+    int r;
+    if (info == NULL) {
+        return;
+    }
+    info->iterations = it;
+    info->converged = conv;
+    info->cost = cost;
+    for (r = 0; r < DP_DOF; ++r) {
+        info->tau_achieved[r] = tau_a[r];
+        info->residual[r] = dp_isfinite(tau_c[r]) ? (tau_c[r] - tau_a[r]) : DP_R(0.0);
+    }
+}
+
+dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t avail_mask, dp_real_t *f_cmd_N,
+                           dp_real_t *alpha_cmd_rad, dp_alloc_info_t *info)
+{
+    dp_real_t z[DP_QP_N_MAX];
+    int8_t ws[DP_QP_N_MAX];
+    dp_vec3_t tau_a;
+    dp_real_t tref[DP_DOF];
+    dp_status_t st;
+    uint16_t it = 0;
+    uint8_t nt;
+    uint8_t n;
+    uint8_t i;
+    int r;
+    int sat = 0;
+    uint32_t used;
+
+    if ((self == NULL) || (tau_c_N == NULL) || (f_cmd_N == NULL) || (alpha_cmd_rad == NULL) ||
+        (self->cfg.n_thr < 1u) || (self->cfg.n_thr > DP_N_THR_MAX)) {
+        return DP_ERR_INVAL;
+    }
+    nt = self->cfg.n_thr;
+    n = (uint8_t)(2u * nt);
+    used = avail_mask & ((nt >= 32u) ? 0xFFFFFFFFu : ((1u << nt) - 1u));
+
+    if (!dp_all_finite(tau_c_N, DP_DOF)) {
+        /*
+         * Rejected demand (D-ALLOC-6): each available thruster ramps toward zero at its fall rate (not below
+         * f_min), unavailable ones stop, azimuths hold. f_prev follows the emitted command (the next step's rate
+         * limits refer to it); the QP, warm start, alpha_prev and solve counters are untouched.
+         */
+        for (i = 0; i < nt; ++i) {
+            const dp_thruster_cfg_t *t = &self->cfg.thr[i];
+            f_cmd_N[i] = al_avail(used, i)
+                             ? al_max(t->f_min_N, self->f_prev_N[i] - t->df_dn_N_s * self->cfg.dt_s)
+                             : DP_R(0.0);
+            alpha_cmd_rad[i] = self->alpha_prev_rad[i];
+            self->f_prev_N[i] = f_cmd_N[i];
+        }
+        ++self->n_rejected;
+        dp_alloc_tau(&self->cfg, f_cmd_N, alpha_cmd_rad, tau_a);
+        al_fill_info(info, tau_c_N, tau_a, 0u, 0u, DP_R(0.0));
+        return DP_ERR_NANINF;
+    }
+    if (used == 0u) {
+        /* no thruster: all stop at once, azimuths hold */
+        for (i = 0; i < nt; ++i) {
+            f_cmd_N[i] = DP_R(0.0);
+            alpha_cmd_rad[i] = self->alpha_prev_rad[i];
+            self->f_prev_N[i] = DP_R(0.0);
+        }
+        dp_alloc_tau(&self->cfg, f_cmd_N, alpha_cmd_rad, tau_a);
+        al_fill_info(info, tau_c_N, tau_a, 0u, 0u, DP_R(0.0));
+        return DP_ERR_NO_THRUSTER;
+    }
+
+    st = dp_alloc_build_qp(self, tau_c_N, used);
+    if (st != DP_OK) {
+        return st;
+    }
+    for (i = 0; i < n; ++i) {
+        z[i] = self->z_prev[i];
+        ws[i] = self->ws[i];
+    }
+    st = dp_alloc_qp_solve(&self->qp, self->cfg.max_iter, z, ws, &it);
+
+    /* commands: clamp to the limits in N (removes round-off of z f_ref), alpha = wrap(alpha0 + dalpha) */
+    for (i = 0; i < nt; ++i) {
+        const int av = al_avail(used, i);
+        dp_real_t flo;
+        dp_real_t fhi;
+        dp_real_t alb;
+        dp_real_t aub;
+        int exit_dir;
+        al_az_box(self, i, &alb, &aub, &exit_dir);
+        al_thr_box_N(self, i, av, exit_dir != 0, &flo, &fhi);
+        z[nt + i] = dp_sat(z[nt + i], self->qp.lb[nt + i], self->qp.ub[nt + i]);
+        f_cmd_N[i] = dp_sat(z[i] * self->cfg.f_ref_N, flo, fhi);
+        alpha_cmd_rad[i] = av ? al_alpha_cmd(self, i, z[nt + i]) : self->alpha_prev_rad[i];
+    }
+    dp_alloc_tau(&self->cfg, f_cmd_N, alpha_cmd_rad, tau_a);
+    al_fill_info(info, tau_c_N, tau_a, it, (st == DP_OK) ? 1u : 0u, al_cost(self, z));
+
+    /* state for the next step: (f0, alpha0), warm start (fixed variables are not hints), counters */
+    tref[0] = self->cfg.f_ref_N;
+    tref[1] = self->cfg.f_ref_N;
+    tref[2] = self->cfg.f_ref_N * self->cfg.l_ref_m;
+    for (r = 0; r < DP_DOF; ++r) {
+        if (DP_FABS(tau_c_N[r] - tau_a[r]) > DP_ALLOC_SAT_FRAC * tref[r]) {
+            sat = 1;
+        }
+    }
+    for (i = 0; i < nt; ++i) {
+        self->f_prev_N[i] = f_cmd_N[i];
+        self->alpha_prev_rad[i] = alpha_cmd_rad[i];
+    }
+    for (i = 0; i < n; ++i) {
+        self->z_prev[i] = z[i];
+        self->ws[i] = al_fixed(&self->qp, i) ? (int8_t)0 : ws[i];
+    }
+    ++self->n_calls;
+    if (st != DP_OK) {
+        ++self->n_cap_hits;
+    }
+    if (sat) {
+        ++self->n_saturated;
+    }
+    if (it > self->iter_max_seen) {
+        self->iter_max_seen = it;
+    }
+    if (st == DP_ERR_SINGULAR) {
+        return DP_ERR_SINGULAR;
+    }
+    return (st == DP_OK) ? DP_OK : DP_ERR_NOT_CONVERGED;
+}

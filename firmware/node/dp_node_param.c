@@ -1,0 +1,386 @@
+/**
+ * @file dp_node_param.c
+ * @brief The parameter table: MAVLink parameter names (<= 16 chars) mapped onto the fields of dp_node_cfg_t
+ *        (gains, limits, thruster geometry, node timeouts), each with a type and a range. Defaults are the
+ *        values of dp_node_default_cfg() (for the controller: config/holdfast.toml through dp_ctrl_default_cfg).
+ *
+ * A write is checked against the table (type, integrality, range, mode), staged in a copy of the configuration,
+ * checked by the node's own rules and then by dp_ctrl_init on a scratch controller: the core is the final judge.
+ * Axis suffixes: _X surge, _Y sway, _N yaw. Thrusters are numbered from 1 (THR1 = index 0 = CAN id 0x110).
+ */
+#include "dp_node_priv.h"
+#include "dp_math.h"
+
+#include <string.h>
+
+typedef enum {
+    PT_REAL = 0, /* dp_real_t */
+    PT_U8 = 1,   /* uint8_t */
+    PT_U16 = 2,  /* uint16_t */
+    PT_U32MS = 3,/* uint32_t in us, parameter in ms */
+    PT_INT = 4   /* int or enum */
+} ptype_t;
+
+#define PF_COLD 0x01u /* structural: STANDBY only */
+#define PF_KCHI 0x02u /* ADS K_chi: also written to law.K_chi (the same K_chi in eqs. 29 and 34) */
+#define PF_SIGN 0x04u /* signing setting: re-apply to the MAVLink layer */
+
+typedef struct {
+    char name[DP_NODE_PARAM_NAME_LEN + 1];
+    uint8_t type;
+    uint8_t flags;
+    uint16_t off;
+    uint16_t off2;
+    float min;
+    float max;
+} pdef_t;
+
+DP_STATIC_ASSERT(sizeof(dp_obs_kind_t) == sizeof(int) && sizeof(dp_law_kind_t) == sizeof(int) &&
+                 sizeof(dp_phidot_mode_t) == sizeof(int) && sizeof(dp_theta_mode_t) == sizeof(int) &&
+                 sizeof(dp_nitsm_sign_t) == sizeof(int), enums_are_int);
+DP_STATIC_ASSERT(sizeof(dp_node_cfg_t) < 65535u, cfg_offsets_fit_u16);
+
+#define OFF(fld) ((uint16_t)offsetof(dp_node_cfg_t, fld))
+#define NOOFF 0xFFFFu
+#define P(nm, ty, fl, fld, lo, hi) { nm, ty, fl, OFF(fld), NOOFF, lo, hi }
+#define PR(nm, fld, lo, hi, fl) P(nm, PT_REAL, fl, fld, lo, hi)
+#define PV3(pre, fld, lo, hi, fl) PR(pre "_X", fld[0], lo, hi, fl), PR(pre "_Y", fld[1], lo, hi, fl), \
+                                  PR(pre "_N", fld[2], lo, hi, fl)
+#define PKCHI(sfx, k) { "ADS_KCHI" sfx, PT_REAL, PF_KCHI, OFF(ctrl.ads.K_chi[k]), OFF(ctrl.law.K_chi[k]), 0.0f, 1e3f }
+/* Thrust limits cannot exceed the CAN frame's thrust range (holdfast.dbc THRUST_SP: +-163835 N). */
+#define PTHR(i)                                                                                                    \
+    PR("THR" #i "_X", ctrl.alloc.thr[i - 1].x_m, -500.0f, 500.0f, PF_COLD),                                        \
+    PR("THR" #i "_Y", ctrl.alloc.thr[i - 1].y_m, -500.0f, 500.0f, PF_COLD),                                        \
+    PR("THR" #i "_FMIN", ctrl.alloc.thr[i - 1].f_min_N, 0.0f, 163835.0f, 0u),                                      \
+    PR("THR" #i "_FMAX", ctrl.alloc.thr[i - 1].f_max_N, 0.0f, 163835.0f, 0u),                                      \
+    PR("THR" #i "_DFUP", ctrl.alloc.thr[i - 1].df_up_N_s, 0.0f, 1e7f, 0u),                                         \
+    PR("THR" #i "_DFDN", ctrl.alloc.thr[i - 1].df_dn_N_s, 0.0f, 1e7f, 0u),                                         \
+    PR("THR" #i "_DAMAX", ctrl.alloc.thr[i - 1].dalpha_max_rad_s, 0.0f, 10.0f, 0u),                                \
+    PR("THR" #i "_Q", ctrl.alloc.Q[i - 1], 0.0f, 1e6f, 0u),                                                        \
+    PR("THR" #i "_U", ctrl.alloc.U[i - 1], 0.0f, 1e6f, 0u)
+
+static const pdef_t k_params[] = {
+    /* node */
+    P("NAV_STALE_MS", PT_U32MS, 0u, nav_stale_us, 1.0f, 60000.0f),
+    P("NAV_TMO_MS", PT_U32MS, 0u, nav_timeout_us, 1.0f, 60000.0f),
+    P("FB_TMO_MS", PT_U32MS, 0u, fb_timeout_us, 1.0f, 10000.0f),
+    P("FB_RECOVER_N", PT_U8, 0u, fb_recover_n, 1.0f, 100.0f),
+    P("CNT_MAX_DELTA", PT_U8, 0u, cnt_max_delta, 1.0f, 14.0f),
+    PR("SP_SPEED", sp_speed_m_s, 0.0f, 5.0f, 0u),
+    PR("SP_YAWRATE", sp_yaw_rate_rad_s, 0.0f, 0.5f, 0u),
+    PR("SP_MAX_DIST", sp_max_dist_m, 0.0f, 1e5f, 0u),
+    PR("NAV_MAX_DIST", nav_max_dist_m, 1.0f, 1e5f, PF_COLD),
+    P("SIGN_REQUIRE", PT_U8, PF_SIGN, sign_require, 0.0f, 1.0f),
+    P("TEL_FAST_DIV", PT_U8, 0u, tel_fast_div, 1.0f, 100.0f),
+    P("TEL_SLOW_DIV", PT_U8, 0u, tel_slow_div, 1.0f, 100.0f),
+    /* observer, eqs. (7), (8), (16) */
+    P("OBS_KIND", PT_INT, PF_COLD, ctrl.obs.kind, 0.0f, 2.0f),
+    PV3("OBS_LD", ctrl.obs.L_d, 0.0f, 1e9f, 0u),
+    PV3("OBS_EPS0", ctrl.obs.eps0, 0.0f, 1e12f, 0u),
+    PR("OBS_R", ctrl.obs.r, 0.0f, 1.0f, 0u),
+    PV3("OBS_K0", ctrl.obs.K0, 0.0f, 1e3f, 0u),
+    PV3("OBS_LMAX", ctrl.obs.L_hat_max, 0.0f, 1e12f, 0u),
+    /* law, eqs. (25)-(34), (46), (47) */
+    P("LAW_KIND", PT_INT, PF_COLD, ctrl.law.kind, 0.0f, 2.0f),
+    PV3("LAW_K1", ctrl.law.K1, 0.0f, 100.0f, 0u),
+    PV3("LAW_EPS1", ctrl.law.eps1, 0.0f, 100.0f, 0u),
+    PR("LAW_R1", ctrl.law.r1, 0.0f, 1.0f, 0u),
+    PV3("LAW_LAM", ctrl.law.lambda, 0.0f, 100.0f, 0u),
+    PR("LAW_RHO", ctrl.law.rho, 0.0f, 1.0f, 0u),
+    PV3("LAW_K2", ctrl.law.K2, 0.0f, 100.0f, 0u),
+    PV3("LAW_EPS2", ctrl.law.eps2, 0.0f, 100.0f, 0u),
+    PR("LAW_R2", ctrl.law.r2, 0.0f, 1.0f, 0u),
+    P("LAW_PHIDOT", PT_INT, PF_COLD, ctrl.law.phidot_mode, 0.0f, 2.0f),
+    P("LAW_THETA", PT_INT, PF_COLD, ctrl.law.theta_mode, 0.0f, 2.0f),
+    PV3("LAW_TAUMAX", ctrl.law.tau_max, 0.0f, 1e12f, 0u),
+    PV3("NIT_K1", ctrl.law.nitsm_k1, 0.0f, 100.0f, 0u),
+    PV3("NIT_K2", ctrl.law.nitsm_k2, 0.0f, 100.0f, 0u),
+    PV3("NIT_K3", ctrl.law.nitsm_k3, 0.0f, 100.0f, 0u),
+    PV3("NIT_K4", ctrl.law.nitsm_k4, 0.0f, 100.0f, 0u),
+    /* ADS, eq. (29) */
+    P("ADS_ENABLE", PT_INT, PF_COLD, ctrl.ads.enable, 0.0f, 1.0f),
+    PKCHI("_X", 0), PKCHI("_Y", 1), PKCHI("_N", 2),
+    PV3("ADS_CHIMAX", ctrl.ads.chi_max, 0.0f, 1e3f, 0u),
+    /* allocation, eqs. (42)-(44) */
+    P("ALC_ENABLE", PT_INT, PF_COLD, ctrl.alloc_enable, 0.0f, 1.0f),
+    P("ALC_N_THR", PT_U8, PF_COLD, ctrl.alloc.n_thr, 1.0f, (float)DP_N_THR_MAX),
+    P("ALC_MAX_ITER", PT_U16, 0u, ctrl.alloc.max_iter, 1.0f, (float)DP_ALLOC_ITER_MAX),
+    PV3("ALC_W", ctrl.alloc.W, 0.0f, 1e9f, 0u),
+    PR("ALC_FTURN", ctrl.alloc.f_turn_N, 0.0f, 1e6f, 0u),
+    PR("ALC_FREF", ctrl.alloc.f_ref_N, 0.0f, 1e7f, 0u),
+    PR("ALC_LREF", ctrl.alloc.l_ref_m, 0.0f, 1e3f, 0u),
+#if DP_N_THR_MAX >= 1
+    PTHR(1),
+#endif
+#if DP_N_THR_MAX >= 2
+    PTHR(2),
+#endif
+#if DP_N_THR_MAX >= 3
+    PTHR(3),
+#endif
+#if DP_N_THR_MAX >= 4
+    PTHR(4),
+#endif
+#if DP_N_THR_MAX >= 5
+    PTHR(5),
+#endif
+#if DP_N_THR_MAX >= 6
+    PTHR(6),
+#endif
+#if DP_N_THR_MAX >= 7
+    PTHR(7),
+#endif
+#if DP_N_THR_MAX >= 8
+    PTHR(8),
+#endif
+    /* input limits of dp_ctrl_step */
+    PR("LIM_POS_ERR", ctrl.limits.pos_err_max_m, 0.0f, 1e5f, 0u),
+    PR("LIM_SPEED", ctrl.limits.speed_max_m_s, 0.0f, 100.0f, 0u),
+    PR("LIM_YAWRATE", ctrl.limits.yaw_rate_max_rad_s, 0.0f, 10.0f, 0u),
+};
+
+#define N_PARAMS (sizeof(k_params) / sizeof(k_params[0]))
+DP_STATIC_ASSERT(N_PARAMS < 0xFFFFu, param_count_fits);
+
+uint16_t dp_node_param_count(void)
+{
+    return (uint16_t)N_PARAMS;
+}
+
+static uint8_t mav_type(uint8_t t)
+{
+    switch (t) {
+    case PT_U8:
+        return 1u; /* MAV_PARAM_TYPE_UINT8 */
+    case PT_U16:
+        return 3u; /* MAV_PARAM_TYPE_UINT16 */
+    case PT_U32MS:
+        return 5u; /* MAV_PARAM_TYPE_UINT32 */
+    case PT_INT:
+        return 6u; /* MAV_PARAM_TYPE_INT32 */
+    default:
+        return 9u; /* MAV_PARAM_TYPE_REAL32 */
+    }
+}
+
+dp_status_t dp_node_param_info(uint16_t idx, char *name, uint8_t *type)
+{
+    if (idx >= N_PARAMS || name == NULL) {
+        return DP_ERR_INVAL;
+    }
+    memcpy(name, k_params[idx].name, DP_NODE_PARAM_NAME_LEN + 1);
+    if (type != NULL) {
+        *type = mav_type(k_params[idx].type);
+    }
+    return DP_OK;
+}
+
+int dp_node_param_find(const char *name, size_t maxlen)
+{
+    size_t len = 0u;
+    size_t k;
+    if (name == NULL) {
+        return -1;
+    }
+    if (maxlen > DP_NODE_PARAM_NAME_LEN) {
+        maxlen = DP_NODE_PARAM_NAME_LEN + 1u; /* a longer C string cannot match */
+    }
+    while (len < maxlen && name[len] != '\0') {
+        len++;
+    }
+    if (len == 0u || len > DP_NODE_PARAM_NAME_LEN) {
+        return -1;
+    }
+    for (k = 0u; k < N_PARAMS; ++k) {
+        if (strncmp(k_params[k].name, name, len) == 0 && k_params[k].name[len] == '\0') {
+            return (int)k;
+        }
+    }
+    return -1;
+}
+
+float dp_node_param_value(const dp_node_cfg_t *cfg, uint16_t idx)
+{
+    const unsigned char *p = (const unsigned char *)cfg + k_params[idx].off;
+    switch (k_params[idx].type) {
+    case PT_U8: {
+        uint8_t v;
+        memcpy(&v, p, sizeof(v));
+        return (float)v;
+    }
+    case PT_U16: {
+        uint16_t v;
+        memcpy(&v, p, sizeof(v));
+        return (float)v;
+    }
+    case PT_U32MS: {
+        uint32_t v;
+        memcpy(&v, p, sizeof(v));
+        return (float)(v / 1000u);
+    }
+    case PT_INT: {
+        int v;
+        memcpy(&v, p, sizeof(v));
+        return (float)v;
+    }
+    default: {
+        dp_real_t v;
+        memcpy(&v, p, sizeof(v));
+        return (float)v;
+    }
+    }
+}
+
+static void write_field(dp_node_cfg_t *cfg, uint16_t off, uint8_t type, float value)
+{
+    unsigned char *p = (unsigned char *)cfg + off;
+    switch (type) {
+    case PT_U8: {
+        const uint8_t v = (uint8_t)value;
+        memcpy(p, &v, sizeof(v));
+        break;
+    }
+    case PT_U16: {
+        const uint16_t v = (uint16_t)value;
+        memcpy(p, &v, sizeof(v));
+        break;
+    }
+    case PT_U32MS: {
+        const uint32_t v = (uint32_t)value * 1000u;
+        memcpy(p, &v, sizeof(v));
+        break;
+    }
+    case PT_INT: {
+        const int v = (int)value;
+        memcpy(p, &v, sizeof(v));
+        break;
+    }
+    default: {
+        const dp_real_t v = (dp_real_t)value;
+        memcpy(p, &v, sizeof(v));
+        break;
+    }
+    }
+}
+
+dp_status_t dp_node_param_range(uint16_t idx, float *min, float *max, float *def)
+{
+    dp_node_cfg_t cfg;
+    if (idx >= N_PARAMS) {
+        return DP_ERR_INVAL;
+    }
+    if (min != NULL) {
+        *min = k_params[idx].min;
+    }
+    if (max != NULL) {
+        *max = k_params[idx].max;
+    }
+    if (def != NULL) {
+        dp_node_default_cfg(&cfg);
+        *def = dp_node_param_value(&cfg, idx);
+    }
+    return DP_OK;
+}
+
+dp_status_t dp_node_param_get(const dp_node_t *self, const char *name, float *value, uint16_t *idx)
+{
+    int k;
+    if (self == NULL || value == NULL) {
+        return DP_ERR_INVAL;
+    }
+    k = dp_node_param_find(name, DP_NODE_PARAM_NAME_LEN + 1u);
+    if (k < 0) {
+        return DP_ERR_INVAL;
+    }
+    *value = dp_node_param_value(&self->cfg, (uint16_t)k);
+    if (idx != NULL) {
+        *idx = (uint16_t)k;
+    }
+    return DP_OK;
+}
+
+static dp_status_t param_set_checked(dp_node_t *self, uint16_t idx, float value)
+{
+    const pdef_t *d = &k_params[idx];
+    dp_status_t st;
+    if (!dp_isfinite((dp_real_t)value)) {
+        return DP_ERR_NANINF;
+    }
+    if (d->type != PT_REAL && DP_FABS((dp_real_t)value - DP_FLOOR((dp_real_t)value)) > DP_R(0.0)) {
+        return DP_ERR_RANGE;
+    }
+    if (value < d->min || value > d->max) {
+        return DP_ERR_RANGE;
+    }
+    if ((d->flags & PF_COLD) && self->mode != DP_NODE_MODE_STANDBY) {
+        return DP_ERR_STATE;
+    }
+    self->cfg_scratch = self->cfg;
+    write_field(&self->cfg_scratch, d->off, d->type, value);
+    if (d->off2 != NOOFF) {
+        write_field(&self->cfg_scratch, d->off2, d->type, value);
+    }
+    st = dp_node_validate_cfg(&self->cfg_scratch);
+    if (st != DP_OK) {
+        return st;
+    }
+    st = dp_ctrl_init(&self->scratch, &self->cfg_scratch.ctrl);
+    if (st != DP_OK) {
+        return st;
+    }
+    self->cfg = self->cfg_scratch;
+    if (self->mode == DP_NODE_MODE_STANDBY) {
+        st = dp_ctrl_init(&self->ctrl, &self->cfg.ctrl);
+        if (st != DP_OK) {
+            return st; /* cannot happen: the same cfg was accepted on the scratch controller */
+        }
+    } else {
+        /* AUTO: hot parameters only (PF_COLD refused above). The validated module configurations replace the
+         * running ones; the states (xi, L_hat, chi, integrals, previous command, warm start) are kept. */
+        self->ctrl.obs.cfg = self->scratch.obs.cfg;
+        if (self->ctrl.obs.cfg.kind == DP_OBS_SMDO) {
+            dp_vcopy(self->ctrl.obs.L_hat, self->ctrl.obs.cfg.L_d);
+        }
+        self->ctrl.law.cfg = self->scratch.law.cfg;
+        self->ctrl.ads.cfg = self->scratch.ads.cfg;
+        self->ctrl.alloc.cfg = self->scratch.alloc.cfg;
+        self->ctrl.limits = self->scratch.limits;
+    }
+    if (d->flags & PF_SIGN) {
+        dp_node_mav_apply_signing(self);
+    }
+    return DP_OK;
+}
+
+dp_status_t dp_node_param_set_idx(dp_node_t *self, uint16_t idx, float value)
+{
+    dp_status_t st;
+    if (idx >= N_PARAMS) {
+        self->n_param_set_rejected++;
+        return DP_ERR_INVAL;
+    }
+    st = param_set_checked(self, idx, value);
+    if (st == DP_OK) {
+        self->n_param_set_ok++;
+    } else {
+        self->n_param_set_rejected++;
+    }
+    return st;
+}
+
+dp_status_t dp_node_param_set(dp_node_t *self, const char *name, float value)
+{
+    int k;
+    if (self == NULL || name == NULL) {
+        return DP_ERR_INVAL;
+    }
+    if (!self->initialised) {
+        return DP_ERR_STATE;
+    }
+    k = dp_node_param_find(name, DP_NODE_PARAM_NAME_LEN + 1u);
+    if (k < 0) {
+        self->n_param_set_rejected++;
+        return DP_ERR_INVAL;
+    }
+    return dp_node_param_set_idx(self, (uint16_t)k, value);
+}

@@ -1,0 +1,92 @@
+/**
+ * @file dp_node_priv.h
+ * @brief Internal interfaces between the node's modules (dp_node.c, dp_node_can.c, dp_node_mav.c,
+ *        dp_node_param.c). Not part of the node API: ports and tests use dp_node.h.
+ */
+#ifndef DP_NODE_PRIV_H
+#define DP_NODE_PRIV_H
+
+#include "dp_node.h"
+
+/** The DBC (holdfast.dbc) defines frames for 8 thrusters. */
+#define DP_NODE_DBC_N_THR 8
+#if DP_N_THR_MAX > DP_NODE_DBC_N_THR
+#error "holdfast.dbc defines frames for 8 thrusters: DP_N_THR_MAX must be <= 8 for the node"
+#endif
+
+/** CAN identifiers (the generated codec's *_FRAME_ID macros are checked against these in dp_node_can.c). */
+#define DP_NODE_CAN_ID_STATUS 0x130u
+#define DP_NODE_CAN_ID_CMD0   0x110u
+#define DP_NODE_CAN_ID_FB0    0x120u
+
+/** Thruster feedback status bits (dp_node_thr_t.status). */
+#define DP_NODE_FB_READY   (1u << 0)
+#define DP_NODE_FB_FAULT   (1u << 1)
+#define DP_NODE_FB_LOCAL   (1u << 2)
+#define DP_NODE_FB_RUNNING (1u << 3)
+
+/** One decoded feedback frame. */
+typedef struct {
+    uint8_t crc;
+    uint8_t counter;
+    uint8_t status;      /**< DP_NODE_FB_* */
+    float f_N;
+    float alpha_rad;
+    float rpm;
+} dp_node_fb_t;
+
+/* ---- dp_node_can.c: generated-codec wrappers ---- */
+
+/** Pack the command frame of thruster i (0-based) with its CRC. Values are clamped to the DBC ranges. */
+void dp_node_can_pack_cmd(unsigned i, uint8_t counter, uint8_t enable, float f_N, float alpha_rad, uint8_t out[8]);
+
+/** Unpack the feedback frame of thruster i. Returns 0, or -1 if a raw value is outside the DBC range. */
+int dp_node_can_unpack_fb(unsigned i, const uint8_t data[8], dp_node_fb_t *fb);
+
+/** Pack the node status frame with its CRC. */
+void dp_node_can_pack_status(uint8_t counter, uint8_t mode, uint8_t avail_mask, uint8_t alarms, float nav_age_s,
+                             uint8_t ctrl_flags, uint8_t alloc_iter, uint8_t n_thr, uint8_t out[8]);
+
+/** Queue one CAN frame. DP_OK or DP_ERR_FULL (dropped, counted). */
+dp_status_t dp_node_can_push(dp_node_t *self, uint32_t id, const uint8_t data[8]);
+
+/* ---- dp_node_mav.c ---- */
+
+/** Initialise the parser, the signing state and the tx status from self->cfg. */
+void dp_node_mav_init(dp_node_t *self);
+/** Re-read the signing settings from self->cfg (after dp_node_set_signing or SIGN_REQUIRE). */
+void dp_node_mav_apply_signing(dp_node_t *self);
+/** Queue the telemetry due at this tick, a parameter burst, and STATUSTEXT for alarm changes. */
+void dp_node_mav_tick(dp_node_t *self, uint64_t t_us);
+/** Queue one STATUSTEXT (severity MAV_SEVERITY_*), text truncated to 50 characters. */
+void dp_node_mav_statustext(dp_node_t *self, uint8_t severity, const char *text);
+/** Parse bytes (time already validated). */
+void dp_node_mav_rx(dp_node_t *self, const uint8_t *buf, size_t n, uint64_t t_us);
+
+/* ---- dp_node_param.c ---- */
+
+/** Find a parameter by name (up to 16 chars, need not be NUL-terminated at 16). -1 if unknown. */
+int dp_node_param_find(const char *name, size_t maxlen);
+/** Value of parameter idx in cfg, as a float. */
+float dp_node_param_value(const dp_node_cfg_t *cfg, uint16_t idx);
+/** The write path shared by dp_node_param_set and PARAM_SET. */
+dp_status_t dp_node_param_set_idx(dp_node_t *self, uint16_t idx, float value);
+
+/* ---- dp_node.c ---- */
+
+/** Node-level checks of a configuration (not the controller's): DP_OK or DP_ERR_INVAL. */
+dp_status_t dp_node_validate_cfg(const dp_node_cfg_t *cfg);
+/** Nav handlers (from dp_node_mav.c). Return DP_OK, DP_ERR_NANINF or DP_ERR_RANGE (counted). */
+dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7, dp_real_t vn_m_s,
+                                 dp_real_t ve_m_s, uint64_t t_us);
+dp_status_t dp_node_nav_attitude(dp_node_t *self, dp_real_t yaw_rad, dp_real_t yawspeed_rad_s, uint64_t t_us);
+/** Geodesy: datum-relative local NED (north, east) in m of a position in deg * 1e7, and back. */
+void dp_node_geo_to_local(const dp_node_t *self, int32_t lat_e7, int32_t lon_e7, dp_real_t *x_m, dp_real_t *y_m);
+void dp_node_geo_from_local(const dp_node_t *self, dp_real_t x_m, dp_real_t y_m, int32_t *lat_e7,
+                            int32_t *lon_e7);
+/** 1 when position and attitude are both present and no older than nav_stale_us at t_us. */
+int dp_node_nav_fresh(const dp_node_t *self, uint64_t t_us);
+/** Age of the nav solution at t_us (the older of position and attitude), us; UINT64_MAX if never received. */
+uint64_t dp_node_nav_age_us(const dp_node_t *self, uint64_t t_us);
+
+#endif /* DP_NODE_PRIV_H */

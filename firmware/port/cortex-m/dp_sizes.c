@@ -1,0 +1,35 @@
+/**
+ * @file dp_sizes.c
+ * @brief State-struct sizes of the target build, as data: compiled for each target but never linked into an
+ *        image. Each dp_sizeof_<type> symbol is a zero-initialised array of exactly sizeof(<type>) bytes, so
+ *        `nm -S` on this object lists every size (tools/wcet/sizes.py reads them into the report).
+ *
+ * The static asserts hold the memory goals of docs/wcet.md at compile time: the controller state (everything a
+ * board must keep between steps) fits in 4 KiB of RAM. A change that breaks one fails the cross build.
+ */
+#include "dp_ctrl.h"
+
+#if defined(DP_HAVE_NODE) && DP_HAVE_NODE
+#include "dp_node.h"
+#endif
+
+#define DP_SIZEOF(T) uint8_t dp_sizeof_##T[sizeof(T)]
+
+DP_SIZEOF(dp_ctrl_t);
+DP_SIZEOF(dp_ctrl_cfg_t);
+DP_SIZEOF(dp_ctrl_in_t);
+DP_SIZEOF(dp_ctrl_out_t);
+DP_SIZEOF(dp_model_t);
+DP_SIZEOF(dp_obs_t);
+DP_SIZEOF(dp_law_t);
+DP_SIZEOF(dp_ads_t);
+DP_SIZEOF(dp_alloc_t);
+DP_SIZEOF(dp_alloc_qp_t);
+DP_SIZEOF(dp_alloc_cfg_t);
+DP_SIZEOF(dp_law_signals_t);
+#if defined(DP_HAVE_NODE) && DP_HAVE_NODE
+DP_SIZEOF(dp_node_t);
+#endif
+
+/** Goal: controller state under 4 KiB of RAM (docs/wcet.md, tools/wcet/budget.toml). */
+DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 4096u, dp_ctrl_state_under_4KiB);

@@ -1,0 +1,89 @@
+/**
+ * @file startup.c
+ * @brief Cortex-M4F / M7 startup: vector table, reset handler (FPU enable, .data copy, .bss zero), fault traps.
+ *
+ * Linker-script contract (cortex-m.ld): _sidata (load address of .data), _sdata/_edata, _sbss/_ebss,
+ * _estack (initial main stack pointer, top of the .stack region). The application provides main().
+ * No libc start-up code (crt0) runs: the image is linked with -nostartfiles, so nothing the firmware does not
+ * call (stdio, atexit, malloc arenas) is pulled in.
+ */
+#include <stdint.h>
+
+#include "dp_board.h"
+
+extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
+
+int main(void);
+void Reset_Handler(void);
+void Default_Handler(void);
+
+void NMI_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void HardFault_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void MemManage_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void BusFault_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void UsageFault_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void SVC_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void DebugMon_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void PendSV_Handler(void) __attribute__((weak, alias("Default_Handler")));
+void SysTick_Handler(void) __attribute__((weak, alias("Default_Handler")));
+
+/** Number of external interrupt vectors reserved (none is enabled by holdfast; a board may override). */
+#define DP_N_IRQ_VECTORS 32
+
+typedef void (*dp_vector_t)(void);
+
+/** Vector table: initial SP, 15 system exceptions, DP_N_IRQ_VECTORS interrupts (ARMv7-M ARM, B1.5.3). */
+__attribute__((section(".isr_vector"), used)) const dp_vector_t dp_vector_table[16 + DP_N_IRQ_VECTORS] = {
+    (dp_vector_t)(uintptr_t)&_estack,
+    Reset_Handler,
+    NMI_Handler,
+    HardFault_Handler,
+    MemManage_Handler,
+    BusFault_Handler,
+    UsageFault_Handler,
+    0,
+    0,
+    0,
+    0,
+    SVC_Handler,
+    DebugMon_Handler,
+    0,
+    PendSV_Handler,
+    SysTick_Handler,
+    /* IRQ0..: all default (zero-initialised entries would jump to 0: fill explicitly) */
+    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
+    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
+    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
+    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
+    Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
+    Default_Handler, Default_Handler,
+};
+
+/* System Control Block: coprocessor access control (CP10, CP11 = the FPU). */
+#define SCB_CPACR (*(volatile uint32_t *)0xE000ED88u)
+
+void Reset_Handler(void)
+{
+    uint32_t *src;
+    uint32_t *dst;
+
+    /* Full access to CP10/CP11 before any floating-point instruction runs (ARMv7-M ARM, B3.2.20). */
+    SCB_CPACR |= (0xFu << 20);
+    __asm__ volatile("dsb\n\tisb" ::: "memory");
+
+    src = &_sidata;
+    for (dst = &_sdata; dst < &_edata; dst++) {
+        *dst = *src++;
+    }
+    for (dst = &_sbss; dst < &_ebss; dst++) {
+        *dst = 0u;
+    }
+    (void)main();
+    dp_board_halt(DP_BOARD_HALT_RETURNED);
+}
+
+/** Any unexpected exception: report and stop (QEMU exits with status DP_BOARD_HALT_FAULT). */
+void Default_Handler(void)
+{
+    dp_board_halt(DP_BOARD_HALT_FAULT);
+}

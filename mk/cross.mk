@@ -1,0 +1,152 @@
+# Cortex-M cross build, the QEMU replay image, and the WCET / memory reports (docs/wcet.md).
+#
+#   make cross          static libraries for the Cortex-M4F and the Cortex-M7 (SP FPU): core, and the node when
+#                       firmware/node/ has sources; plus the replay images (QEMU and DWT) that link them
+#   make cross-check    the cross build with -Werror, then the link checks: no malloc/free/printf/sbrk and no
+#                       double-precision arithmetic in the libraries or the linked image (symbols + disassembly),
+#                       and the configuration layout shared by host and target
+#   make wcet-selftest  the QEMU instruction counter against routines of known instruction count
+#   make wcet           replay the scenarios and the adversarial inputs in QEMU; report + budgets
+#   make size-report    text/data/bss per module, struct sizes, worst-case stack from the call graph
+#
+# Outputs: $(BUILD)/cross/<target>/ (libraries, images, .su/.ci files, map), $(BUILD)/wcet/ (report.json,
+# report.md, recordings). Budgets: tools/wcet/budget.toml.
+
+CROSS_PREFIX ?= arm-none-eabi-
+CROSS_CC := $(CROSS_PREFIX)gcc
+CROSS_AR := $(CROSS_PREFIX)ar
+CROSS_DIR := $(BUILD)/cross
+PORT_CM_DIR := firmware/port/cortex-m
+WCET_DIR := $(BUILD)/wcet
+WCET_TOOLS := tools/wcet
+QEMU_ARM ?= qemu-system-arm
+# instruction counting: one instruction = 2^shift ns of virtual time (docs/wcet.md)
+WCET_ICOUNT_SHIFT ?= 10
+
+CROSS_TARGETS := cm4f cm7
+CROSS_ARCH_cm4f := -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb
+CROSS_ARCH_cm7 := -mcpu=cortex-m7 -mfpu=fpv5-sp-d16 -mfloat-abi=hard -mthumb
+QEMU_MACHINE_cm4f := mps2-an386
+QEMU_MACHINE_cm7 := mps2-an500
+
+# Same warning set as the host build, -Werror always; sections per function for --gc-sections; stack usage and
+# call graph per object for tools/wcet/stack.py.
+CROSS_CFLAGS := $(WARN) -Werror -O2 -g -ffunction-sections -fdata-sections -fno-common \
+                -fstack-usage -fcallgraph-info=su -I$(CORE_DIR)
+CROSS_LDFLAGS := -nostartfiles --specs=nano.specs -Wl,--gc-sections -Wl,--no-warn-rwx-segments \
+                 -Wl,--no-warn-execstack -L$(PORT_CM_DIR)
+CROSS_LDLIBS := -Wl,--start-group -lm -lc -lgcc -Wl,--end-group
+
+# The node (firmware/node/): built once mk/node.mk defines NODE_SRC (its C sources), with NODE_INCLUDES (extra
+# -I flags, e.g. the generated CAN and MAVLink codecs) and NODE_GEN_DEPS (generated headers to make first).
+# The node's codecs are generated at build time, so its sources alone are not enough to cross-compile it.
+CROSS_NODE_DIR := firmware/node
+CROSS_NODE_SRC = $(NODE_SRC)
+CROSS_NODE_INC = -I$(CROSS_NODE_DIR) $(NODE_INCLUDES)
+CROSS_HAVE_NODE = $(if $(strip $(CROSS_NODE_SRC)),1,0)
+
+PORT_CM_COMMON := startup.c dp_semihost.c dp_cal.c dp_cal.S
+PORT_CM_HDR := $(wildcard $(PORT_CM_DIR)/*.h)
+
+# $(1) = target
+define CROSS_TARGET_RULES
+CROSS_OBJ_$(1) := $$(patsubst $(CORE_DIR)/%.c,$(CROSS_DIR)/$(1)/core/%.o,$(CORE_SRC)) \
+                  $(CROSS_DIR)/$(1)/core/dp_default_cfg.o
+
+$(CROSS_DIR)/$(1)/core/%.o: $(CORE_DIR)/%.c $(CORE_HDR)
+	@mkdir -p $$(@D)
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) -c $$< -o $$@
+
+$(CROSS_DIR)/$(1)/core/dp_default_cfg.o: $(GEN_CFG_C) $(CORE_HDR)
+	@mkdir -p $$(@D)
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) -c $$< -o $$@
+
+$(CROSS_DIR)/$(1)/libholdfast_core.a: $$(CROSS_OBJ_$(1))
+	@rm -f $$@
+	$(CROSS_AR) rcs $$@ $$^
+
+$(CROSS_DIR)/$(1)/node/%.o: $(CROSS_NODE_DIR)/%.c $(CORE_HDR) $$(wildcard $(CROSS_NODE_DIR)/*.h) | $$(NODE_GEN_DEPS)
+	@mkdir -p $$(@D)
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) $$(CROSS_NODE_INC) -c $$< -o $$@
+
+$(CROSS_DIR)/$(1)/libholdfast_node.a: $$(patsubst $(CROSS_NODE_DIR)/%.c,$(CROSS_DIR)/$(1)/node/%.o,$$(CROSS_NODE_SRC))
+	@rm -f $$@
+	$(CROSS_AR) rcs $$@ $$^
+
+$(CROSS_DIR)/$(1)/port/%.o: $(PORT_CM_DIR)/%.c $(PORT_CM_HDR) $(CORE_HDR)
+	@mkdir -p $$(@D)
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) -I$(PORT_CM_DIR) -c $$< -o $$@
+
+$(CROSS_DIR)/$(1)/port/dp_cal_S.o: $(PORT_CM_DIR)/dp_cal.S
+	@mkdir -p $$(@D)
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) -c $$< -o $$@
+
+$(CROSS_DIR)/$(1)/port/dp_sizes.o: $(PORT_CM_DIR)/dp_sizes.c $(CORE_HDR) $$(if $$(filter 1,$$(CROSS_HAVE_NODE)),$$(wildcard $(CROSS_NODE_DIR)/*.h)) | $$(NODE_GEN_DEPS)
+	@mkdir -p $$(@D)
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) -I$(PORT_CM_DIR) $$(CROSS_NODE_INC) \
+	  -DDP_HAVE_NODE=$$(CROSS_HAVE_NODE) -c $$< -o $$@
+
+CROSS_PORT_OBJ_$(1) := $(CROSS_DIR)/$(1)/port/startup.o $(CROSS_DIR)/$(1)/port/dp_semihost.o \
+                       $(CROSS_DIR)/$(1)/port/dp_cal.o $(CROSS_DIR)/$(1)/port/dp_cal_S.o
+
+# QEMU replay image (SysTick under -icount) and the same replay for a real board (DWT CYCCNT)
+$(CROSS_DIR)/$(1)/replay.elf: $$(CROSS_PORT_OBJ_$(1)) $(CROSS_DIR)/$(1)/port/dp_board_qemu.o \
+                              $(CROSS_DIR)/$(1)/port/replay_main.o $(CROSS_DIR)/$(1)/libholdfast_core.a \
+                              $(PORT_CM_DIR)/mps2.ld $(PORT_CM_DIR)/cortex-m.ld
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_LDFLAGS) -T mps2.ld -Wl,-Map=$$(@:.elf=.map) \
+	  $$(filter %.o %.a,$$^) $(CROSS_LDLIBS) -o $$@
+
+$(CROSS_DIR)/$(1)/replay-dwt.elf: $$(CROSS_PORT_OBJ_$(1)) $(CROSS_DIR)/$(1)/port/dp_board_dwt.o \
+                                  $(CROSS_DIR)/$(1)/port/replay_main.o $(CROSS_DIR)/$(1)/libholdfast_core.a \
+                                  $(PORT_CM_DIR)/board-example.ld $(PORT_CM_DIR)/cortex-m.ld
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_LDFLAGS) -T board-example.ld -Wl,-Map=$$(@:.elf=.map) \
+	  $$(filter %.o %.a,$$^) $(CROSS_LDLIBS) -o $$@
+
+$(CROSS_DIR)/$(1)/selftest.elf: $$(CROSS_PORT_OBJ_$(1)) $(CROSS_DIR)/$(1)/port/dp_board_qemu.o \
+                                $(CROSS_DIR)/$(1)/port/selftest_main.o $(PORT_CM_DIR)/mps2.ld $(PORT_CM_DIR)/cortex-m.ld
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_LDFLAGS) -T mps2.ld -Wl,-Map=$$(@:.elf=.map) \
+	  $$(filter %.o %.a,$$^) $(CROSS_LDLIBS) -o $$@
+
+CROSS_LIBS_$(1) := $(CROSS_DIR)/$(1)/libholdfast_core.a $$(if $$(filter 1,$$(CROSS_HAVE_NODE)),$(CROSS_DIR)/$(1)/libholdfast_node.a)
+CROSS_ALL_$(1) := $$(CROSS_LIBS_$(1)) $(CROSS_DIR)/$(1)/replay.elf $(CROSS_DIR)/$(1)/replay-dwt.elf \
+                  $(CROSS_DIR)/$(1)/selftest.elf $(CROSS_DIR)/$(1)/port/dp_sizes.o
+endef
+$(foreach t,$(CROSS_TARGETS),$(eval $(call CROSS_TARGET_RULES,$(t))))
+
+CROSS_ALL := $(foreach t,$(CROSS_TARGETS),$(CROSS_ALL_$(t)))
+
+.PHONY: cross cross-check wcet wcet-selftest size-report
+
+cross: $(CROSS_ALL)
+
+# The configuration crosses from host to target as raw bytes: every field's offset must agree (generated check).
+$(CROSS_DIR)/layout_check.c: $(PY_EXT) $(WCET_TOOLS)/layout.py
+	@mkdir -p $(@D)
+	$(PY) $(WCET_TOOLS)/layout.py --out $@
+
+$(CROSS_DIR)/%/layout_check.o: $(CROSS_DIR)/layout_check.c $(CORE_HDR)
+	$(CROSS_CC) $(CROSS_ARCH_$*) $(CROSS_CFLAGS) -c $< -o $@
+
+cross-check: $(CROSS_ALL) $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/layout_check.o) | deps
+	$(PY) $(WCET_TOOLS)/symcheck.py $(foreach t,$(CROSS_TARGETS),$(CROSS_LIBS_$(t)) $(CROSS_DIR)/$(t)/replay.elf \
+	  $(CROSS_DIR)/$(t)/replay-dwt.elf)
+	$(PY) $(WCET_TOOLS)/stack.py --ci-dir $(CROSS_DIR)/cm4f --root dp_ctrl_step --budget $(WCET_TOOLS)/budget.toml
+
+wcet-selftest: $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/selftest.elf) | deps
+	@set -e; for t in $(CROSS_TARGETS); do \
+	  m=$$( [ $$t = cm4f ] && echo $(QEMU_MACHINE_cm4f) || echo $(QEMU_MACHINE_cm7) ); \
+	  echo "== wcet-selftest [$$t on $$m]"; \
+	  $(PY) $(WCET_TOOLS)/qemu.py --machine $$m --shift $(WCET_ICOUNT_SHIFT) --timeout 60 $(CROSS_DIR)/$$t/selftest.elf; \
+	done
+
+size-report: $(CROSS_ALL) | deps
+	@mkdir -p $(WCET_DIR)
+	$(PY) $(WCET_TOOLS)/sizes.py --cross-dir $(CROSS_DIR) --out $(WCET_DIR)/sizes.json
+
+# make wcet: WCET_FLAGS=--quick for a smaller replay set
+WCET_FLAGS ?=
+wcet: $(CROSS_ALL) $(PY_EXT) | deps
+	$(PY) $(WCET_TOOLS)/wcet.py --cross-dir $(CROSS_DIR) --out $(WCET_DIR) --budget $(WCET_TOOLS)/budget.toml \
+	  --shift $(WCET_ICOUNT_SHIFT) $(WCET_FLAGS)
+
+TEST_TARGETS += cross-check wcet-selftest wcet

@@ -1,0 +1,87 @@
+# The DP node (firmware/node/): CAN and MAVLink codecs generated at build time, the node library in every host
+# variant, its cmocka tests (tests/node/) and bounded libFuzzer runs of its CAN and MAVLink input paths.
+#
+#   make node        build/host-{float,double}/libholdfast_node.a
+#   make test-node   cmocka tests of the node in every variant (float, double, ASan+UBSan)
+#   make fuzz-node   libFuzzer on dp_node_rx_can and dp_node_rx_mavlink, FUZZ_SECONDS each (default 25)
+
+NODE_DIR := firmware/node
+NODE_DBC := $(NODE_DIR)/holdfast.dbc
+NODE_SRC := $(wildcard $(NODE_DIR)/*.c)
+NODE_HDR := $(wildcard $(NODE_DIR)/*.h)
+GEN_CAN_DIR := $(GEN_DIR)/can
+GEN_MAV_DIR := $(GEN_DIR)/mavlink
+GEN_CAN_H := $(GEN_CAN_DIR)/holdfast_can.h
+GEN_MAV_H := $(GEN_MAV_DIR)/common/mavlink.h
+# -isystem: the generated MAVLink library is compiled, not linted, by our warning set (its inline code trips
+# -Wconversion and -Wcast-qual); the cantools codec is clean under the full set and is included normally.
+NODE_INCLUDES := -I$(GEN_CAN_DIR) -isystem $(GEN_MAV_DIR)
+NODE_GEN_DEPS := $(GEN_CAN_H) $(GEN_MAV_H)
+NODE_CFLAGS = $(CORE_CFLAGS) -I$(NODE_DIR) $(NODE_INCLUDES)
+
+NODE_TEST_DIR := tests/node
+NODE_TESTS := $(patsubst $(NODE_TEST_DIR)/%.c,%,$(wildcard $(NODE_TEST_DIR)/test_*.c))
+NODE_TEST_SUPPORT := $(filter-out $(wildcard $(NODE_TEST_DIR)/test_*.c),$(wildcard $(NODE_TEST_DIR)/*.c))
+NODE_TEST_CFLAGS = $(TEST_CFLAGS) -I$(NODE_DIR) -I$(NODE_TEST_DIR) $(NODE_INCLUDES)
+
+$(GEN_CAN_H): $(NODE_DBC) tools/codegen/gen_can.py | deps
+	$(PY) tools/codegen/gen_can.py $(NODE_DBC) $(GEN_CAN_DIR)
+
+# Regenerated when the pinned pymavlink changes (the venv stamp follows sil/requirements.txt).
+$(GEN_MAV_H): tools/codegen/gen_mavlink.py $(STAMPS)/venv | deps
+	@rm -rf $(GEN_MAV_DIR)
+	$(PY) tools/codegen/gen_mavlink.py $(GEN_MAV_DIR) >/dev/null
+
+.PHONY: node-gen
+node-gen: $(NODE_GEN_DEPS)
+
+# $(1) = variant
+define NODE_VARIANT_RULES
+$(BUILD)/host-$(1)/node/%.o: $(NODE_DIR)/%.c $(NODE_HDR) $(CORE_HDR) $(NODE_GEN_DEPS)
+	@mkdir -p $$(@D)
+	$(CC) $$(NODE_CFLAGS) $(VARIANT_$(1)) -c $$< -o $$@
+
+$(BUILD)/host-$(1)/libholdfast_node.a: $(patsubst $(NODE_DIR)/%.c,$(BUILD)/host-$(1)/node/%.o,$(NODE_SRC))
+	@rm -f $$@
+	ar rcs $$@ $$^
+
+$(BUILD)/host-$(1)/node-tests/%: $(NODE_TEST_DIR)/%.c $(NODE_TEST_SUPPORT) $(wildcard $(NODE_TEST_DIR)/*.h) \
+                                 $(BUILD)/host-$(1)/libholdfast_node.a $(BUILD)/host-$(1)/libholdfast_core.a
+	@mkdir -p $$(@D)
+	$(CC) $$(NODE_TEST_CFLAGS) $(VARIANT_$(1)) $$< $(NODE_TEST_SUPPORT) -o $$@ \
+	  $(BUILD)/host-$(1)/libholdfast_node.a $(BUILD)/host-$(1)/libholdfast_core.a -lcmocka -lm
+
+.PHONY: test-node-$(1)
+test-node-$(1): $(addprefix $(BUILD)/host-$(1)/node-tests/,$(NODE_TESTS))
+	@set -e; for t in $$^; do echo "== [$(1)] $$$$t"; HOLDFAST_VARIANT=$(1) $$$$t; done
+endef
+$(foreach v,$(CORE_VARIANTS),$(eval $(call NODE_VARIANT_RULES,$(v))))
+
+.PHONY: node test-node
+node: $(foreach v,float double,$(BUILD)/host-$(v)/libholdfast_node.a)
+test-node: $(addprefix test-node-,$(CORE_VARIANTS))
+
+# ---- fuzzing (clang libFuzzer + ASan + UBSan), float build: the target's arithmetic ----
+FUZZ_CC ?= clang
+FUZZ_SECONDS ?= 25
+FUZZ_DIR := $(BUILD)/fuzz
+FUZZ_FLAGS := -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+              -I$(CORE_DIR) -I$(NODE_DIR) $(NODE_INCLUDES)
+FUZZ_TARGETS := $(patsubst tests/fuzz/%.c,%,$(wildcard tests/fuzz/fuzz_*.c))
+
+$(FUZZ_DIR)/%: tests/fuzz/%.c $(wildcard tests/fuzz/*.h) $(NODE_SRC) $(NODE_HDR) $(CORE_SRC) $(CORE_HDR) \
+               $(GEN_CFG_C) $(NODE_GEN_DEPS)
+	@mkdir -p $(@D)
+	$(FUZZ_CC) $(FUZZ_FLAGS) $< $(NODE_SRC) $(CORE_SRC) $(GEN_CFG_C) -o $@ -lm
+
+.PHONY: fuzz-node
+fuzz-node: $(addprefix $(FUZZ_DIR)/,$(FUZZ_TARGETS))
+	@set -e; for f in $(FUZZ_TARGETS); do \
+	  mkdir -p $(FUZZ_DIR)/corpus-$$f; \
+	  echo "== fuzz $$f ($(FUZZ_SECONDS) s)"; \
+	  $(FUZZ_DIR)/$$f -max_total_time=$(FUZZ_SECONDS) -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
+	    $(FUZZ_DIR)/corpus-$$f 2>$(FUZZ_DIR)/$$f.log || { tail -50 $(FUZZ_DIR)/$$f.log; exit 1; }; \
+	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' $(FUZZ_DIR)/$$f.log; \
+	done
+
+TEST_TARGETS += test-node fuzz-node

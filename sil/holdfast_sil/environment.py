@@ -1,0 +1,259 @@
+"""Environmental loads of eq. (45) for the paper's Table 2 sea states: wind with gusts, current, wave drift.
+
+    tau_wind = 0.5 C_w(theta_w) rho_a V_w(t)^2 L^2              (eq. 45; L^3 for the yaw moment, D-SIL-1)
+    tau_cu   = 0.5 C_c(theta_c) rho_w V_c^2 L^2                  (eq. 45; L^3 for the yaw moment)
+    tau_wave = 2 int_0^inf S(omega) C_wa(theta_wa, omega) d omega (eq. 45, the mean) + slowly varying part
+
+* Waves: the ITTC two-parameter spectrum in H_1/3 and the mean period T_1 = T01 = 2 pi m0/m1 (ITTC 1978)
+      S(omega) = 173 H^2 / (T1^4 omega^5) exp(-691 / (T1^4 omega^4))      [m^2 s], m0 = H^2/16
+  sampled by N components of random frequency within equal bins (no repetition period) and random phase.
+  Slowly varying drift by Newman's approximation, keeping the difference-frequency terms only:
+      F_i(t) = g_i(gamma) | sum_j A_j sqrt(T0_i(omega_j)) exp(i (omega_j t + eps_j)) |^2,  A_j^2 = 2 S(omega_j) d omega
+  whose mean is sum_j A_j^2 T_i(omega_j) = 2 int S T_i d omega, the paper's eq. (45) (D-SIL-3).
+* Wind: mean speed V10 plus gusts from the Davenport spectrum (Davenport 1961; Fossen 2011 section 8.1)
+      f S(f) / (kappa V10^2) = 4 x^2 / (1 + x^2)^(4/3),   x = 1200 f / V10,   kappa = 0.0026 (open sea)
+  whose variance is 6 kappa V10^2; harmonic superposition, fixed mean direction (D-SIL-4).
+* Current: constant speed and direction (Table 2 gives one speed).
+
+Every time series is a finite sum of bounded harmonics (bounded by construction) drawn from one seeded
+numpy Generator, and is precomputed on the RK4 stage grid (half the physics step) before a run: the hot loop
+only indexes lists and interpolates the direction tables (1 deg grid). Directions are not in the paper;
+holdfast's choices are in data/sea_states.toml (D-SIL-5).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import coeffs
+
+KNOT = 1852.0 / 3600.0  # m/s
+
+
+@dataclass
+class SeaState:
+    """One sea state: Table 2 values plus holdfast's directions (the direction each comes FROM, earth frame,
+    deg clockwise from north) and spectral discretisation."""
+
+    Hs_m: float = 0.0
+    T01_s: float = 6.0
+    wind_kn: float = 0.0
+    current_kn: float = 0.0
+    wind_from_deg: float = 55.0
+    wave_from_deg: float = 10.0
+    current_from_deg: float = 10.0
+    gusts: bool = True
+    kappa: float = 0.0026
+    n_wave: int = 120
+    n_wind: int = 80
+    omega_min: float = 0.2
+    omega_max: float = 3.0
+    f_wind_min_hz: float = 5.0e-4
+    f_wind_max_hz: float = 0.5
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def enabled(self) -> bool:
+        return self.Hs_m > 0.0 or self.wind_kn > 0.0 or self.current_kn > 0.0
+
+
+def load_sea_states() -> dict[str, dict[str, Any]]:
+    """The shipped table (data/sea_states.toml): Table 2 cases with holdfast's directions."""
+    with open(coeffs.DATA / "sea_states.toml", "rb") as fh:
+        return tomllib.load(fh)
+
+
+def sea_state_from(spec: Mapping[str, Any]) -> SeaState:
+    """Build a SeaState from a scenario's [sea] table: ``case = "1"`` picks Table 2, other keys override."""
+    base: dict[str, Any] = {}
+    case = spec.get("case")
+    if case is not None and str(case) != "none":
+        table = load_sea_states()
+        key = f"case{case}"
+        if key not in table:
+            raise ValueError(f"sea.case = {case!r}: not in data/sea_states.toml ({', '.join(table)})")
+        base.update({k: v for k, v in table[key].items() if k != "description"})
+    base.update({k: v for k, v in spec.items() if k != "case"})
+    known = {f for f in SeaState.__dataclass_fields__ if f != "extra"}
+    unknown = set(base) - known
+    if unknown:
+        raise ValueError(f"[sea]: unknown keys {sorted(unknown)}")
+    return SeaState(**base)
+
+
+def ittc_spectrum(omega: np.ndarray, Hs_m: float, T1_s: float) -> np.ndarray:
+    """ITTC two-parameter wave spectrum S(omega), m^2 s, in H_1/3 and mean period T1 = 2 pi m0 / m1."""
+    w = np.asarray(omega, dtype=float)
+    out = np.zeros_like(w)
+    pos = w > 0
+    # S(omega) = 173 H^2 / (T1^4 omega^5) exp(-691 / (T1^4 omega^4))
+    out[pos] = 173.0 * Hs_m ** 2 / (T1_s ** 4 * w[pos] ** 5) * np.exp(-691.0 / (T1_s ** 4 * w[pos] ** 4))
+    return out
+
+
+def davenport_spectrum(f_hz: np.ndarray, V10: float, kappa: float = 0.0026) -> np.ndarray:
+    """Davenport gust spectrum S(f), (m/s)^2/Hz: f S / (kappa V10^2) = 4 x^2 / (1 + x^2)^(4/3), x = 1200 f/V10."""
+    f = np.asarray(f_hz, dtype=float)
+    if V10 <= 0:
+        return np.zeros_like(f)
+    x = 1200.0 * f / V10
+    return 4.0 * kappa * V10 ** 2 * x ** 2 / ((1.0 + x ** 2) ** (4.0 / 3.0) * f)
+
+
+def _lut_eval(lut: list[tuple[float, float, float]], gamma_deg: float) -> tuple[float, float, float]:
+    g = gamma_deg - 360.0 * math.floor(gamma_deg / 360.0)
+    i = int(g)
+    fr = g - i
+    a = lut[i]
+    b = lut[i + 1]
+    return (a[0] + fr * (b[0] - a[0]), a[1] + fr * (b[1] - a[1]), a[2] + fr * (b[2] - a[2]))
+
+
+class Environment:
+    """Seeded, precomputed environmental loads for one run.
+
+    ``load(t, psi, u, v, r)`` returns (X, Y, N) in body axes for any t on the precomputed grid (multiples of
+    ``dt_grid``); off-grid times take the nearest grid point. ``components(t, psi)`` splits it by source.
+    """
+
+    def __init__(self, sea: SeaState, duration_s: float, dt_grid: float, seed: int,
+                 geom: coeffs.ShipGeometry = coeffs.GEOM) -> None:
+        self.sea = sea
+        self.geom = geom
+        self.dt_grid = float(dt_grid)
+        self._inv_dt = 1.0 / self.dt_grid
+        self.seed = int(seed)
+        rng = np.random.default_rng(self.seed)
+        n = int(math.ceil(duration_s / dt_grid)) + 8
+        self.t_grid = np.arange(n) * dt_grid
+        L = geom.L_m
+        self._Lm = L
+        self._wind_lut = coeffs.periodic_lookup(coeffs.read_table("wind_coeffs.csv"))
+        self._cur_lut = coeffs.periodic_lookup(coeffs.read_table("current_coeffs.csv"))
+        self._dir_lut = coeffs.periodic_lookup(coeffs.read_table("wave_drift_dir.csv"))
+        drift = coeffs.read_table("wave_drift_freq.csv")
+
+        # ---- wind: V(t) = V10 + sum_k sqrt(2 S(f_k) df_k) cos(2 pi f_k t + phi_k) (Davenport)
+        V10 = sea.wind_kn * KNOT
+        self.V10 = V10
+        edges = np.geomspace(sea.f_wind_min_hz, sea.f_wind_max_hz, sea.n_wind + 1)
+        fk = edges[:-1] + rng.random(sea.n_wind) * np.diff(edges)
+        phik = rng.uniform(0.0, 2.0 * np.pi, sea.n_wind)
+        ak = np.sqrt(2.0 * davenport_spectrum(fk, V10, sea.kappa) * np.diff(edges)) if sea.gusts else np.zeros(
+            sea.n_wind)
+        self.wind_f_hz, self.wind_amp, self.wind_phase = fk, ak, phik
+        V = np.full(n, V10)
+        if V10 > 0 and sea.gusts:
+            for lo in range(0, n, 4096):
+                tt = self.t_grid[lo:lo + 4096, None]
+                V[lo:lo + 4096] += (ak * np.cos(2.0 * np.pi * fk * tt + phik)).sum(axis=1)
+        V = np.maximum(V, 0.0)
+        self.V_wind = V
+        # q_w(t) L^2 = 0.5 rho_a V^2 L^2 (eq. 45)
+        self._qw = (0.5 * coeffs.RHO_AIR * V ** 2 * L ** 2).tolist()
+
+        # ---- current: q_c L^2 = 0.5 rho_w Vc^2 L^2 (eq. 45)
+        Vc = sea.current_kn * KNOT
+        self.Vc = Vc
+        self._qc = 0.5 * coeffs.RHO_WATER * Vc ** 2 * L ** 2
+
+        # ---- waves: ITTC spectrum, random frequencies in equal bins, Newman difference-frequency drift
+        wedges = np.linspace(sea.omega_min, sea.omega_max, sea.n_wave + 1)
+        dw = np.diff(wedges)
+        wj = wedges[:-1] + rng.random(sea.n_wave) * dw
+        epsj = rng.uniform(0.0, 2.0 * np.pi, sea.n_wave)
+        # A_j^2 = 2 S(omega_j) d omega
+        Aj = np.sqrt(2.0 * ittc_spectrum(wj, sea.Hs_m, sea.T01_s) * dw) if sea.Hs_m > 0 else np.zeros(sea.n_wave)
+        self.wave_omega, self.wave_amp, self.wave_phase = wj, Aj, epsj
+        T0 = np.column_stack([np.interp(wj, drift[:, 0], drift[:, c]) for c in (1, 2, 3)])  # N/m^2
+        self.wave_T0 = T0
+        E = np.zeros((n, 3))
+        if sea.Hs_m > 0:
+            cj = Aj[:, None] * np.sqrt(T0)  # (n_wave, 3)
+            for lo in range(0, n, 2048):
+                tt = self.t_grid[lo:lo + 2048, None]
+                ph = np.exp(1j * (wj * tt + epsj))  # (chunk, n_wave)
+                z = ph @ cj                          # (chunk, 3)
+                # F_i(t) / g_i = | sum_j A_j sqrt(T0_i(omega_j)) e^{i(omega_j t + eps_j)} |^2 (Newman, diff. freq.)
+                E[lo:lo + 2048] = np.abs(z) ** 2
+        self.E_wave = E
+        self._Ex = E[:, 0].tolist()
+        self._Ey = E[:, 1].tolist()
+        self._En = E[:, 2].tolist()
+        self._n = n
+        self._wf = sea.wind_from_deg
+        self._cf = sea.current_from_deg
+        self._af = sea.wave_from_deg
+        self._L = L
+
+    # ---------------------------------------------------------------------------------------------------------
+    def mean_wave_drift(self) -> np.ndarray:
+        """sum_j A_j^2 T0_i(omega_j): the mean of E_i(t), i.e. 2 int S(omega) T0_i(omega) d omega (discrete)."""
+        return (self.wave_amp[:, None] ** 2 * self.wave_T0).sum(axis=0)
+
+    def bounds(self) -> np.ndarray:
+        """A priori bound on |X|, |Y|, |N| over all t and headings (finite sums of bounded harmonics)."""
+        vmax = self.V10 + float(np.abs(self.wind_amp).sum())
+        L = self._L
+        w = np.abs(np.array(self._wind_lut)).max(axis=0) * 0.5 * coeffs.RHO_AIR * vmax ** 2 * L ** 2
+        c = np.abs(np.array(self._cur_lut)).max(axis=0) * self._qc
+        emax = (self.wave_amp[:, None] * np.sqrt(self.wave_T0)).sum(axis=0) ** 2
+        a = np.abs(np.array(self._dir_lut)).max(axis=0) * emax
+        out = w + c + a
+        out[2] = w[2] * L + c[2] * L + a[2]
+        return out
+
+    def _index(self, t: float) -> int:
+        k = int(t * self._inv_dt + 0.5)
+        if k >= self._n:
+            raise IndexError(f"t = {t} s is past the precomputed environment ({self._n * self.dt_grid} s)")
+        return k
+
+    def load(self, t: float, psi: float, u: float = 0.0, v: float = 0.0, r: float = 0.0) -> tuple[float, float,
+                                                                                                     float]:
+        """Total d = tau_wind + tau_wave + tau_cu (eq. 2) in body axes at time t and heading psi (rad)."""
+        k = int(t * self._inv_dt + 0.5)
+        psi_deg = psi * 57.29577951308232
+        L = self._L
+        qw = self._qw[k]
+        cw = _lut_eval(self._wind_lut, self._wf - psi_deg)
+        cc = _lut_eval(self._cur_lut, self._cf - psi_deg)
+        ga = _lut_eval(self._dir_lut, self._af - psi_deg)
+        qc = self._qc
+        return (qw * cw[0] + qc * cc[0] + ga[0] * self._Ex[k],
+                qw * cw[1] + qc * cc[1] + ga[1] * self._Ey[k],
+                (qw * cw[2] + qc * cc[2]) * L + ga[2] * self._En[k])
+
+    def components(self, t: float, psi: float) -> dict[str, tuple[float, float, float]]:
+        """The three sources of eq. (2) separately (plots, tests)."""
+        k = self._index(t)
+        psi_deg = math.degrees(psi)
+        L = self._L
+        qw = self._qw[k]
+        cw = _lut_eval(self._wind_lut, self._wf - psi_deg)
+        cc = _lut_eval(self._cur_lut, self._cf - psi_deg)
+        ga = _lut_eval(self._dir_lut, self._af - psi_deg)
+        qc = self._qc
+        return {
+            "wind": (qw * cw[0], qw * cw[1], qw * cw[2] * L),
+            "current": (qc * cc[0], qc * cc[1], qc * cc[2] * L),
+            "wave": (ga[0] * self._Ex[k], ga[1] * self._Ey[k], ga[2] * self._En[k]),
+        }
+
+
+class NoEnvironment:
+    """d = 0 (the paper's section 4.1 runs without environmental action)."""
+
+    def load(self, t: float, psi: float, u: float = 0.0, v: float = 0.0, r: float = 0.0) -> tuple[float, float,
+                                                                                                     float]:
+        return 0.0, 0.0, 0.0
+
+    def components(self, t: float, psi: float) -> dict[str, tuple[float, float, float]]:
+        z = (0.0, 0.0, 0.0)
+        return {"wind": z, "current": z, "wave": z}

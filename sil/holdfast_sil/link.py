@@ -1,0 +1,138 @@
+"""The harness's one exchange with the controller: send nav + thruster feedback, receive commands.
+
+``ControllerLink`` is the interface the run loop uses; ``InProcessLink`` drives the compiled firmware core
+(``dp_ctrl_step``) through cffi in lockstep. Transports (CAN thruster bus, MAVLink nav) implement the same
+interface and expose the same ``last_in`` / ``last_out`` cffi structs (dp_ctrl_in_t / dp_ctrl_out_t) so that the
+run loop, the logger and the recorder do not change with the transport.
+"""
+
+from __future__ import annotations
+
+import importlib
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from types import ModuleType, TracebackType
+from typing import Any
+
+from . import config as cfgmod
+
+VARIANTS = {"double": "holdfast_sil._hf_core_d", "float": "holdfast_sil._hf_core_f"}
+
+STATUS_NAMES = {0: "DP_OK", -1: "DP_ERR_INVAL", -2: "DP_ERR_NANINF", -3: "DP_ERR_RANGE", -4: "DP_ERR_SINGULAR",
+                -5: "DP_ERR_NOT_CONVERGED", -6: "DP_ERR_STATE", -7: "DP_ERR_NO_THRUSTER"}
+
+
+class LinkError(RuntimeError):
+    """The controller could not be built, configured or reached."""
+
+
+def load_core(variant: str = "double") -> ModuleType:
+    """Import the cffi module of the firmware core; a clear error if ``make pybind`` has not been run."""
+    try:
+        return importlib.import_module(VARIANTS[variant])
+    except KeyError as exc:
+        raise LinkError(f"variant {variant!r}: expected one of {', '.join(VARIANTS)}") from exc
+    except ImportError as exc:
+        raise LinkError(f"cannot import {VARIANTS[variant]} ({exc}); build it with `make pybind`") from exc
+
+
+class ControllerLink(ABC):
+    """Send nav and thruster feedback, receive commands, one control period per call."""
+
+    #: the cffi module whose ffi/lib define dp_ctrl_in_t / dp_ctrl_out_t
+    core: ModuleType
+    last_in: Any
+    last_out: Any
+
+    @abstractmethod
+    def exchange(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float],
+                 f_fb: Sequence[float], alpha_fb: Sequence[float], avail_mask: int) -> int:
+        """Run one control period; returns the dp_status_t of the step (0 = DP_OK). Commands: ``last_out``."""
+
+    @abstractmethod
+    def engage(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float], f_fb: Sequence[float],
+               alpha_fb: Sequence[float], avail_mask: int) -> int:
+        """Bumpless engage before the first period (dp_ctrl_reset): seeds the previous command from feedback."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Release every handle (library state, sockets, processes)."""
+
+    def __enter__(self) -> ControllerLink:
+        return self
+
+    def __exit__(self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None) -> None:
+        self.close()
+
+
+class InProcessLink(ControllerLink):
+    """The compiled core called directly: dp_ctrl_default_cfg -> config overrides -> dp_ctrl_init -> dp_ctrl_step."""
+
+    def __init__(self, ctrl_cfg: dict[str, Any], n_thr: int, variant: str = "double") -> None:
+        self.core = load_core(variant)
+        self.variant = variant
+        ffi, lib = self.core.ffi, self.core.lib
+        self.ffi, self.lib = ffi, lib
+        self.n_thr = n_thr
+        self.cfg = ffi.new("dp_ctrl_cfg_t *")
+        lib.dp_ctrl_default_cfg(self.cfg)
+        cfgmod.fill_cffi(self.cfg, ctrl_cfg)
+        self.state = ffi.new("dp_ctrl_t *")
+        st = lib.dp_ctrl_init(self.state, self.cfg)
+        if st != 0:
+            raise LinkError(f"dp_ctrl_init refused the configuration: {STATUS_NAMES.get(st, st)}")
+        self.last_in = ffi.new("dp_ctrl_in_t *")
+        self.last_out = ffi.new("dp_ctrl_out_t *")
+        self._closed = False
+
+    def _fill(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float], f_fb: Sequence[float],
+              alpha_fb: Sequence[float], avail_mask: int) -> Any:
+        ci = self.last_in
+        e = ci.eta
+        e[0], e[1], e[2] = eta[0], eta[1], eta[2]
+        v = ci.nu
+        v[0], v[1], v[2] = nu[0], nu[1], nu[2]
+        d = ci.eta_d
+        d[0], d[1], d[2] = eta_d[0], eta_d[1], eta_d[2]
+        ff = ci.f_fb_N
+        af = ci.alpha_fb_rad
+        for i in range(self.n_thr):
+            ff[i] = f_fb[i]
+            af[i] = alpha_fb[i]
+        ci.avail_mask = avail_mask
+        return ci
+
+    def engage(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float], f_fb: Sequence[float],
+               alpha_fb: Sequence[float], avail_mask: int) -> int:
+        ci = self._fill(eta, nu, eta_d, f_fb, alpha_fb, avail_mask)
+        return int(self.lib.dp_ctrl_reset(self.state, ci))
+
+    def exchange(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float],
+                 f_fb: Sequence[float], alpha_fb: Sequence[float], avail_mask: int) -> int:
+        ci = self._fill(eta, nu, eta_d, f_fb, alpha_fb, avail_mask)
+        return int(self.lib.dp_ctrl_step(self.state, ci, self.last_out))
+
+    def counters(self) -> dict[str, int]:
+        s = self.state
+        return {k: int(getattr(s, k)) for k in ("n_steps", "n_rej_naninf", "n_rej_range", "n_alloc_cap",
+                                               "n_no_thruster")}
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        for obj in (self.last_out, self.last_in, self.state, self.cfg):
+            self.ffi.release(obj)
+        self._closed = True
+
+
+def make_link(kind: str, ctrl_cfg: dict[str, Any], n_thr: int, variant: str = "double") -> ControllerLink:
+    """Factory: 'inproc' is built in; transports register further kinds in TRANSPORTS."""
+    if kind == "inproc":
+        return InProcessLink(ctrl_cfg, n_thr, variant)
+    if kind in TRANSPORTS:
+        return TRANSPORTS[kind](ctrl_cfg, n_thr, variant)
+    raise LinkError(f"transport {kind!r} is not available (known: inproc{''.join(', ' + k for k in TRANSPORTS)})")
+
+
+#: transport name -> factory(ctrl_cfg, n_thr, variant) -> ControllerLink (filled by the transport modules)
+TRANSPORTS: dict[str, Any] = {}

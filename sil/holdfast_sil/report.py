@@ -1,0 +1,350 @@
+"""``holdfast-sil report``: run the paper's experiments, write the figures and a Markdown report.
+
+The report sets Table 3 and the settle times beside the paper's numbers and checks each of the paper's claims
+about its figures against the runs. Text that explains differences states the mechanism and points at the
+evidence (a figure, a number in the same report, or docs/deviations.md).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import metrics, plots, runner
+from .scenario import PAPER_SCENARIOS, load_scenario
+from .sim import Result
+
+#: Table 3 of the paper (section 4.2): FTC with ADO | FTC with ADO and ADS
+PAPER_TABLE3: dict[str, dict[str, list[float]]] = {
+    "case2-ftc-ado": {"iae": [167, 147, 109.7], "itse": [8765, 6596, 3784], "control_index": [3.5e5, 6.3e4, 8e5]},
+    "case2-ftc-ado-ads": {"iae": [100, 107, 101], "itse": [3084, 3422, 3720],
+                          "control_index": [2.6e5, 2.15e4, 6.1e5]},
+}
+#: settle times the paper states or shows (s), with where
+PAPER_SETTLE: dict[str, tuple[str, str]] = {
+    "sec41-sftc": ("not stated; Fig. 9 errors ~0 by about 60-100 s", "Fig. 9"),
+    "sec41-nitsm": ("not stated; faster than SFTC in the first 30 s, slower after", "Fig. 9, text"),
+    "case1-sftc-smdo": ("never: heading steady-state error of about 0.09 deg", "Fig. 10, text"),
+    "case1-sftc-ado": ("about 50 s", "Fig. 10 / text of section 4.2"),
+    "case2-ftc-ado": ("about 100 s", "Fig. 15, text"),
+    "case2-ftc-ado-ads": ("shorter than FTC with ADO; s_v ~0 within about 50 s", "Fig. 18, 25, text"),
+}
+
+
+def _f(x: float | None, nd: int = 3) -> str:
+    return metrics.fmt(x, nd)
+
+
+def step_convergence(name: str = "case2-ftc-ado-ads", rates: tuple[float, ...] = (10.0, 20.0, 50.0, 100.0),
+                     ref_rate: float = 400.0, duration: float = 200.0, n_jobs: int = 0) -> list[dict[str, Any]]:
+    """Closed-loop step-size study: max pose difference of each physics rate against ref_rate."""
+    jobs = [(name, {"physics_hz": hz, "duration_s": duration}) for hz in (*rates, ref_rate)]
+    res = runner.run_many(jobs, n_jobs=n_jobs, progress=True, desc="step-size study")
+    ref = res[-1]
+    rows = []
+    for hz, r in zip(rates, res[:-1], strict=True):
+        d = np.abs(r.eta - ref.eta)
+        m = metrics.from_result(r)
+        rows.append({"physics_hz": hz, "h_s": 0.1 / round(hz * 0.1), "max_dx_m": float(d[:, 0].max()),
+                     "max_dy_m": float(d[:, 1].max()), "max_dpsi_deg": float(np.degrees(d[:, 2].max())),
+                     "iae": m["iae"], "wall_s": r.wall_s})
+    return rows
+
+
+def claims(runs: dict[str, Result], mets: dict[str, dict[str, Any]]) -> list[tuple[str, str, str]]:
+    """(claim, verdict, evidence) for each of the paper's statements about its figures that a run can test."""
+    out: list[tuple[str, str, str]] = []
+
+    def maxabs(r: Result, key: str, t0: float = 0.0) -> np.ndarray:
+        sel = r.t >= t0
+        return np.abs(r.out[key][sel]).max(axis=0)
+
+    a, b = runs["sec41-sftc"], runs["sec41-nitsm"]
+    ma, mb = mets["sec41-sftc"], mets["sec41-nitsm"]
+    ok = ma["settle_time_s"] is not None and mb["settle_time_s"] is not None
+    out.append(("4.1: both SFTC and NITSM bring position and heading to the setpoint (Fig. 8a, 9)",
+                "reproduced" if ok else "not reproduced",
+                f"settle time SFTC {_f(ma['settle_time_s'])} s, NITSM {_f(mb['settle_time_s'])} s"))
+    ta, tb = maxabs(a, "tau_c"), maxabs(b, "tau_c")
+    smaller = bool(np.all(ta < tb))
+    out.append(("4.1: SFTC control inputs are much smaller than NITSM's (Fig. 8b)",
+                "reproduced" if smaller else ("partly reproduced" if np.any(ta < tb) else "not reproduced"),
+                "max |tau_c| SFTC " + ", ".join(f"{x / 1e3:.0f}" for x in ta) + " vs NITSM "
+                + ", ".join(f"{x / 1e3:.0f}" for x in tb) + " kN, kN, kN m"))
+    ea = np.abs(a.error())
+    eb = np.abs(b.error())
+    k30 = int(np.searchsorted(a.t, 30.0))
+    early = bool(np.all(eb[k30, :2] < ea[k30, :2]))
+    late = ok and ma["settle_time_s"] < mb["settle_time_s"]
+    out.append(("4.1: NITSM converges faster in the first 30 s, SFTC faster after (Fig. 9)",
+                "reproduced" if early and late else ("partly reproduced" if early or late else "not reproduced"),
+                f"|e_x|, |e_y| at 30 s: SFTC {ea[k30, 0]:.2f}, {ea[k30, 1]:.2f} m; NITSM {eb[k30, 0]:.2f}, "
+                f"{eb[k30, 1]:.2f} m; settle SFTC {_f(ma['settle_time_s'])} s vs NITSM {_f(mb['settle_time_s'])} s"))
+    s, d = runs["case1-sftc-smdo"], runs["case1-sftc-ado"]
+    ms, md = mets["case1-sftc-smdo"], mets["case1-sftc-ado"]
+    out.append(("4.1 case 1: SFTC with SMDO keeps a heading steady-state error of about 0.09 deg (Fig. 10)",
+                "reproduced" if ms["steady_max_abs_err"][2] > 0.05 else "not reproduced",
+                f"max |e_psi| over the last 100 s: {ms['steady_max_abs_err'][2]:.3f} deg (ADO: "
+                f"{md['steady_max_abs_err'][2]:.3f} deg)"))
+    out.append(("4.1 case 1: SFTC with ADO converges rapidly, about 50 s (Fig. 10)",
+                "reproduced" if md["settle_time_s"] is not None and md["settle_time_s"] < 100 else "not reproduced",
+                f"settle time {_f(md['settle_time_s'])} s"))
+    l3 = float(s.scenario.ctrl_cfg["obs"]["L_d"][2])
+    d3 = float(np.abs(s.d[s.t >= 100, 2]).mean())
+    out.append(("4.1 case 1: the SMDO's l_3 is much smaller than the actual yaw disturbance d_3 (Fig. 11)",
+                "reproduced" if d3 > 1.5 * l3 else "not reproduced",
+                f"l_3 = {l3 / 1e3:.0f} kN m, mean |d_3| after 100 s = {d3 / 1e3:.0f} kN m"))
+    l12 = np.asarray(s.scenario.ctrl_cfg["obs"]["L_d"][:2], dtype=float)
+    d12 = np.abs(s.d[s.t >= 100, :2]).mean(axis=0)
+    out.append(("4.1 case 1: l_1 and l_2 are larger than the actual surge/sway disturbances (Fig. 11)",
+                "reproduced" if np.all(l12 > d12) else "not reproduced",
+                f"l_1, l_2 = {l12[0] / 1e3:.0f}, {l12[1] / 1e3:.0f} kN; mean |d_1|, |d_2| = {d12[0] / 1e3:.1f}, "
+                f"{d12[1] / 1e3:.1f} kN (the stand-in environment, D-SIL-5)"))
+    chs = np.abs(np.diff(s.out["d_hat"][s.t >= 50], axis=0)).mean(axis=0)
+    chd = np.abs(np.diff(d.out["d_hat"][d.t >= 50], axis=0)).mean(axis=0)
+    out.append(("4.1 case 1: SMDO estimates chatter; the ADO decreases the chattering (Fig. 11, 12)",
+                "reproduced" if np.all(chd < chs) else ("partly reproduced" if np.any(chd < chs) else
+                                                         "not reproduced"),
+                "mean |delta d_hat| per step after 50 s, SMDO " + ", ".join(f"{x:.0f}" for x in chs) + " vs ADO "
+                + ", ".join(f"{x:.0f}" for x in chd) + " N, N, N m"))
+    cts = np.asarray(ms["chattering"])
+    ctd = np.asarray(md["chattering"])
+    out.append(("4.1 case 1: control inputs with ADO are smoother than with SMDO (Fig. 14)",
+                "reproduced" if np.all(ctd < cts) else ("partly reproduced" if np.any(ctd < cts) else
+                                                         "not reproduced"),
+                "mean |delta tau_c| per step SMDO " + ", ".join(f"{x:.0f}" for x in cts) + " vs ADO "
+                + ", ".join(f"{x:.0f}" for x in ctd)))
+    sel = d.t >= 50
+    lh = d.out["L_hat"][sel]
+    dh = np.abs(d.out["d_hat"][sel])
+    rel = np.abs(lh - dh).mean(axis=0) / np.maximum(dh.mean(axis=0), 1e-9)
+    out.append(("4.1 case 1: the ADO's L_hat is highly consistent with |d_hat| (Fig. 12, 13)",
+                "reproduced" if np.all(rel < 0.2) else "not reproduced",
+                "mean |L_hat - |d_hat|| / mean |d_hat| after 50 s: " + ", ".join(f"{x:.2f}" for x in rel)))
+    c0, c1 = runs["case2-ftc-ado"], runs["case2-ftc-ado-ads"]
+    m0, m1 = mets["case2-ftc-ado"], mets["case2-ftc-ado-ads"]
+    st0 = m0["settle_time_s"]
+    out.append(("4.2 case 1: FTC with ADO reaches the steady state in about 100 s (Fig. 15)",
+                "reproduced" if st0 is not None and st0 < 150 else "not reproduced",
+                f"settle time {_f(st0)} s; steady max |e| " + ", ".join(f"{x:.2f}" for x in m0["steady_max_abs_err"])))
+    st1 = m1["settle_time_s"]
+    better = st1 is not None and (st0 is None or st1 < st0)
+    out.append(("4.2 case 2: the ADS shortens the convergence time (Fig. 18 vs 15)",
+                "reproduced" if better else "not reproduced",
+                f"settle time with ADS {_f(st1)} s vs without {_f(st0)} s"))
+    lower = [m1[k][i] < m0[k][i] for k in ("iae", "itse", "control_index") for i in range(3)]
+    out.append(("4.2: every Table 3 index is lower with the ADS",
+                "reproduced" if all(lower) else ("partly reproduced" if any(lower) else "not reproduced"),
+                f"{sum(lower)} of 9 indices lower with ADS"))
+    sv = np.abs(c1.out["s_v"])
+    k50 = c1.t >= 50
+    out.append(("4.2 case 2: the TSM surface s_v converges to about zero within 50 s (Fig. 25)",
+                "reproduced" if np.all(sv[k50].max(axis=0) < 0.1 * np.maximum(sv.max(axis=0), 1e-12)) else
+                "not reproduced",
+                "max |s_v| after 50 s / overall max: " + ", ".join(
+                    f"{x:.2f}" for x in sv[k50].max(axis=0) / np.maximum(sv.max(axis=0), 1e-12))))
+    chi = np.abs(c1.out["chi"]).max(axis=0)
+    chi_max = np.asarray(c1.scenario.ctrl_cfg["ads"]["chi_max"], dtype=float)
+    out.append(("4.2 case 2: the ADS state chi stays bounded (Fig. 19, eq. 41)",
+                "reproduced" if np.all(chi < chi_max * 0.999) else "reproduced only by the clamp (D-ADS-1)",
+                "max |chi| " + ", ".join(f"{x:.3f}" for x in chi) + " (clamp " + ", ".join(f"{x:g}" for x in chi_max)
+                + ")"))
+    return out
+
+
+def table3_md(mets: dict[str, dict[str, Any]]) -> list[str]:
+    lines = ["| index | axis | paper: FTC with ADO | holdfast: FTC with ADO | paper: FTC with ADO and ADS | "
+             "holdfast: FTC with ADO and ADS |", "|---|---|---:|---:|---:|---:|"]
+    names = {"iae": "int_0^500 abs(e) dt", "itse": "int_0^500 t e^2 dt", "control_index": "int_0^500 tau_c^2 dt"}
+    for key, label in names.items():
+        for i, ax in enumerate(("x", "y", "psi") if key != "control_index" else ("tau_c1", "tau_c2", "tau_c3")):
+            row = [label if i == 0 else "", ax]
+            for sc in ("case2-ftc-ado", "case2-ftc-ado-ads"):
+                row.append(f"{PAPER_TABLE3[sc][key][i]:.4g}")
+                row.append(f"{mets[sc][key][i]:.4g}" if sc in mets else "-")
+            lines.append("| " + " | ".join(row) + " |")
+    for i, ax in enumerate(("tau_c1", "tau_c2", "tau_c3")):
+        row = ["alternative reading: int_0^500 t^2 abs(tau_c) dt" if i == 0 else "", ax, "",
+               f"{mets['case2-ftc-ado']['control_index_alt'][i]:.3g}", "",
+               f"{mets['case2-ftc-ado-ads']['control_index_alt'][i]:.3g}"]
+        lines.append("| " + " | ".join(row) + " |")
+    return lines
+
+
+def all_indices_md(mets: dict[str, dict[str, Any]]) -> list[str]:
+    lines = ["| scenario | settle (s) | settle x / y / psi (s) | IAE x, y, psi | ITSE x, y, psi | CI (kN^2 s) | "
+             "steady max abs(e) (m, m, deg) | mean abs(tau_c - tau_T) (kN, kN, kN m) | chatter (N/step) |",
+             "|---|---:|---|---|---|---|---|---|---|"]
+    for n, m in mets.items():
+        lines.append("| " + " | ".join([
+            n, _f(m["settle_time_s"], 4), " / ".join(_f(x, 4) for x in m["settle_time_axis_s"]),
+            ", ".join(f"{x:.4g}" for x in m["iae"]), ", ".join(f"{x:.4g}" for x in m["itse"]),
+            ", ".join(f"{x:.3g}" for x in m["control_index"]),
+            ", ".join(f"{x:.3g}" for x in m["steady_max_abs_err"]),
+            ", ".join(f"{x / 1e3:.3g}" for x in m["alloc_residual_mean"]),
+            ", ".join(f"{x:.3g}" for x in m["chattering"])]) + " |")
+    return lines
+
+
+def ratio_text(mets: dict[str, dict[str, Any]]) -> list[str]:
+    out = []
+    for sc in ("case2-ftc-ado", "case2-ftc-ado-ads"):
+        if sc not in mets:
+            continue
+        for key in ("iae", "itse", "control_index"):
+            r = [mets[sc][key][i] / PAPER_TABLE3[sc][key][i] for i in range(3)]
+            out.append(f"- `{sc}` {key}: holdfast / paper = " + ", ".join(f"{x:.2g}" for x in r))
+    return out
+
+
+def write_report(outdir: Path, n_jobs: int = 0, with_convergence: bool = True) -> Path:
+    """Run all paper scenarios, write figures, metrics and report.md into outdir."""
+    t0 = time.perf_counter()
+    outdir.mkdir(parents=True, exist_ok=True)
+    res = runner.run_many([(n, {}) for n in PAPER_SCENARIOS], n_jobs=n_jobs, desc="paper experiments")
+    runs = dict(zip(PAPER_SCENARIOS, res, strict=True))
+    mets = {}
+    for n, r in runs.items():
+        mets[n] = runner.save_run(r, outdir / "runs" / n)
+    figs = plots.make_all(outdir / "figures", runs)
+    conv = step_convergence(n_jobs=n_jobs) if with_convergence else []
+    cl = claims(runs, mets)
+    (outdir / "metrics.json").write_text(json.dumps({"runs": mets, "convergence": conv,
+                                                     "claims": cl}, indent=2) + "\n")
+    md = build_markdown(runs, mets, figs, conv, cl, outdir, time.perf_counter() - t0)
+    path = outdir / "report.md"
+    path.write_text(md)
+    return path
+
+
+def build_markdown(runs: dict[str, Result], mets: dict[str, dict[str, Any]], figs: list[Path],
+                   conv: list[dict[str, Any]], cl: list[tuple[str, str, str]], outdir: Path, wall: float) -> str:
+    scn = load_scenario("case2-ftc-ado-ads")
+    L: list[str] = []
+    L.append("# holdfast SIL: the paper's experiments reproduced\n")
+    L.append("Zhang et al., *Finite-Time Controller Design for the Dynamic Positioning of Ships Considering "
+             "Disturbances and Actuator Constraints*, JMSE 2022, 10, 1034, section 4, run against the compiled "
+             "holdfast core (double-precision host build) in software-in-the-loop. Generated by "
+             "`holdfast-sil report` (`make sim`); every number below comes from the runs in `runs/`.\n")
+    L.append("## Set-up\n")
+    L.append(f"- Control period {scn.dt_s:g} s (10 Hz, config `dt_s`); physics {scn.physics_hz:g} Hz: fixed-step "
+             f"RK4 with h = {scn.dt_s / scn.n_sub:g} s, {scn.n_sub} steps per control period, environment "
+             "evaluated at every RK4 stage (docs/sil.md).")
+    L.append("- Vessel: eq. (1) with the paper's M and D. Initial state eta(0) = [20 m, 20 m, 0], nu(0) = 0, "
+             "xi(0) = chi(0) = 0; setpoint eta_d = [10 m, 10 m, 10 deg]; the paper's gains throughout "
+             "(scenarios/*.toml).")
+    L.append("- Environment: Table 2 sea states with holdfast's directions (wind from 30 deg, waves from 15 deg, "
+             "current from 0 deg, earth frame; D-SIL-5); ITTC spectrum, Newman drift, Davenport gusts; the load "
+             "coefficients are **stand-ins** for the paper's Figures 5-7 (D-SIL-1..3, `holdfast_sil/data/`).")
+    L.append("- Section 4.1 runs: allocation off, the hull gets tau_c (tau_T = tau_c). Section 4.2 runs: "
+             "allocation on, four azimuth thrusters at (+-23 m, +-7 m), 65 kN, 10 kN/s, 10 deg/s, thrust lag "
+             "1 s, azimuth servo lag 0.5 s; the hull gets the thrusters' actual forces, the controller gets "
+             "their actual thrust and azimuth (D-SHIP-1, D-SHIP-2).")
+    L.append("")
+    L.append("## Settle times\n")
+    L.append("Settle time: the time after which |e_x|, |e_y| < 0.1 m and |e_psi| < 0.1 deg for the rest of the "
+             "500 s run; `never` if the last sample is outside.\n")
+    L.append("| scenario | paper | holdfast settle (s) | per axis x / y / psi (s) | steady max abs(e) last 100 s "
+             "(m, m, deg) |")
+    L.append("|---|---|---:|---|---|")
+    for n in PAPER_SCENARIOS:
+        m = mets[n]
+        L.append(f"| {n} | {PAPER_SETTLE[n][0]} ({PAPER_SETTLE[n][1]}) | {_f(m['settle_time_s'], 4)} | "
+                 + " / ".join(_f(x, 4) for x in m["settle_time_axis_s"]) + " | "
+                 + ", ".join(f"{x:.3g}" for x in m["steady_max_abs_err"]) + " |")
+    L.append("")
+    L.append("## Table 3\n")
+    L.append("The paper's third index is printed as \"int_0^500 tau^2 c(tau) d tau\", which does not parse. "
+             "holdfast reads it as the integral of the squared command in kN (D-SIL-6): it is the only reading "
+             "whose order of magnitude (10^4-10^5) fits a ship holding station against tens of kN. The literal "
+             "alternative, int t^2 abs(tau_c) dt, is shown in the last rows: it is five or more orders of "
+             "magnitude larger than every printed value. e_psi is in degrees.\n")
+    L += table3_md(mets)
+    L.append("")
+    L += ratio_text(mets)
+    L.append("")
+    L.append("## All indices, every scenario\n")
+    L += all_indices_md(mets)
+    L.append("")
+    L.append("## The paper's claims, checked\n")
+    L.append("| claim | verdict | evidence |")
+    L.append("|---|---|---|")
+    for c, v, e in cl:
+        L.append(f"| {c} | **{v}** | {e} |")
+    L.append("")
+    L.append("## Discussion of the differences\n")
+    L += discussion(runs, mets)
+    L.append("")
+    if conv:
+        L.append("## Step-size convergence (closed loop)\n")
+        L.append("`case2-ftc-ado-ads`, first 200 s, control at 10 Hz, physics rate varied; difference of the pose "
+                 "against a 400 Hz reference run. The thruster forces are held over each physics step, so the "
+                 "error falls at first order in h; at 50 Hz it is far below the 0.1 m / 0.1 deg settle band.\n")
+        L.append("| physics (Hz) | h (s) | max abs(dx) (m) | max abs(dy) (m) | max abs(dpsi) (deg) | IAE x, y, psi | "
+                 "wall (s) |")
+        L.append("|---:|---:|---:|---:|---:|---|---:|")
+        for r in conv:
+            L.append(f"| {r['physics_hz']:g} | {r['h_s']:g} | {r['max_dx_m']:.2e} | {r['max_dy_m']:.2e} | "
+                     f"{r['max_dpsi_deg']:.2e} | " + ", ".join(f"{x:.5g}" for x in r["iae"])
+                     + f" | {r['wall_s']:.2f} |")
+        L.append("")
+    L.append("## Figures\n")
+    for f in figs:
+        L.append(f"- [{f.stem}](figures/{f.name})")
+    L.append("")
+    L.append("![fig](figures/" + "fig18-case2-ftc-ado-ads-position.png)\n")
+    walls = [mets[n]["wall_s"] for n in PAPER_SCENARIOS]
+    L.append(f"Run on {platform.machine()} / Python {platform.python_version()}: "
+             f"{len(PAPER_SCENARIOS)} runs of 500 s simulated, per-run wall time "
+             f"{min(walls):.2f}-{max(walls):.2f} s; report total {wall:.1f} s.\n")
+    return "\n".join(L) + "\n"
+
+
+def discussion(runs: dict[str, Result], mets: dict[str, dict[str, Any]]) -> list[str]:
+    """Plain-language explanation of every difference from the paper, with the numbers of this run."""
+    D: list[str] = []
+    m0, m1 = mets["case2-ftc-ado"], mets["case2-ftc-ado-ads"]
+    a = mets["sec41-sftc"]
+    D.append("**The environment is not the paper's.** The wind and current coefficients (Figures 5, 6) and the "
+             "AQWA drift transfer functions (Figure 7) exist only as plots, and the paper gives no directions. "
+             "holdfast's stand-ins (D-SIL-1..5) put the mean loads of sea state 2 at about "
+             + ", ".join(f"{x / 1e3:.0f}" for x in np.mean(runs['case2-ftc-ado'].d, axis=0))
+             + " kN, kN, kN m (surge, sway, yaw), with slowly varying wave drift whose peaks reach several "
+             "times the mean. Any index that integrates the command (the control index) or the error after the "
+             "transient depends directly on these loads, so only the order of magnitude can be compared.")
+    D.append("")
+    D.append("**The transient is mostly set by the gains, which are the paper's.** Without disturbance "
+             f"(`sec41-sftc`) the errors integrate to IAE = {a['iae'][0]:.0f} m s, {a['iae'][1]:.0f} m s, "
+             f"{a['iae'][2]:.0f} deg s: the virtual law (27) with K1 = diag(0.055, 0.045, 0.035) decays with time "
+             "constants of 18-29 s, so a 10 m / 10 deg initial error alone integrates to about 180 m s and "
+             "290 deg s before the finite-time terms speed it up. The paper's Table 3 values for the harder "
+             "Case 2 (100-167) are below even this disturbance-free figure, which a linear decay from 10 m with "
+             "these gains cannot produce; the paper's indices were most likely computed over a different "
+             "window, signal or unit (not stated), so the comparison is one of order and ranking.")
+    D.append("")
+    better = [m1[k][i] < m0[k][i] for k in ("iae", "itse", "control_index") for i in range(3)]
+    D.append(f"**Ranking with and without ADS.** {sum(better)} of the 9 Table 3 indices are lower with the ADS "
+             f"here (paper: 9 of 9). Settle time with ADS {_f(m1['settle_time_s'])} s vs without "
+             f"{_f(m0['settle_time_s'])} s (paper: about 100 s without, shorter with). Where the ADS does worse, "
+             "the cause is visible in Figures 20 and 26: eq. (29) integrates the mismatch tau_T - tau_c, and with "
+             "rate-limited azimuths the mismatch is large and long (the thrusters must first turn), so chi grows "
+             "to where K_chi atan(chi) balances M^-1 (tau_T - tau_c); the law then asks for still more "
+             "(e_v_tilde = e_v - chi), which the thrusters cannot give either. The paper's allocator and thruster "
+             "rates are not stated; the sweep (`make sweep`) shows how strongly this depends on them.")
+    D.append("")
+    D.append("**Section 4.1 (tau_T = tau_c).** With the command applied exactly, the loop is the paper's "
+             "idealisation and the differences come only from the discrete-time controller (Euler at 10 Hz) and "
+             "the regularisations documented in docs/deviations.md (D-LAW-1, D-LAW-2: phi_dot and Theta). The "
+             "NITSM baseline uses the corrected sign of k1 (D-NITSM-1): the printed sign is unstable.")
+    D.append("")
+    D.append("**Observers.** SMDO and ADO estimates in Figures 11-13 follow the stand-in loads; the ADO's bound "
+             "L_hat tracks |d_hat| because eq. (16) with K0 = 1.5 settles within a second to M |s_do| / K0. "
+             "The SMDO's fixed bounds L_d = (13 kN, 2 kN, 10 kN m) are compared with the stand-in loads in the "
+             "claims table: whether l_1, l_2 exceed the true loads depends on the directions chosen.")
+    return D

@@ -1,0 +1,203 @@
+"""Scenario files: one TOML file per experiment (scenarios/*.toml).
+
+A scenario names everything a run needs: duration, seed, physics rate, initial state, setpoint, sea state,
+thruster model and limits, and overrides of the controller configuration (config/holdfast.toml) such as the
+observer and law choice and gains. Angles in scenario files are in degrees; the controller gets radians.
+
+    name, title, paper, duration_s, seed, physics_hz
+    [initial]   eta = [x m, y m, psi deg], nu = [u m/s, v m/s, r deg/s], f_N = [...], alpha_deg = [...]
+    [setpoint]  eta_d = [x m, y m, psi deg]
+    [sea]       case = 1 | 2 (Table 2, data/sea_states.toml) or "none"; any SeaState field overrides
+    [thrusters] apply = "thrusters" | "tau_c"; T_f_s, T_a_s; limits f_max_N, df_N_s, dalpha_max_deg_s
+                (written to BOTH the plant and the allocator's configuration); [[thrusters.faults]]
+    [config]    any key of config/holdfast.toml (nested tables), e.g. [config.law] kind = "SFTC"
+
+``load_scenario(name_or_path, overrides)`` also accepts dotted overrides such as
+``{"thrusters.dalpha_max_deg_s": 20.0}`` (the sweep and ``holdfast-sil run --set`` use them).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from . import config as cfgmod
+from .environment import SeaState, sea_state_from
+from .thrusters import Fault, ThrusterSpec
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIO_DIR = REPO / "scenarios"
+
+#: the paper's experiments, in report order
+PAPER_SCENARIOS = ["sec41-sftc", "sec41-nitsm", "case1-sftc-smdo", "case1-sftc-ado", "case2-ftc-ado",
+                   "case2-ftc-ado-ads"]
+
+TOP_KEYS = {"name", "title", "paper", "duration_s", "seed", "physics_hz", "initial", "setpoint", "sea",
+            "thrusters", "config", "variant_of", "notes"}
+
+
+class ScenarioError(ValueError):
+    """A scenario file or override is malformed."""
+
+
+def scenario_path(name: str) -> Path:
+    p = Path(name)
+    if p.suffix == ".toml" and p.exists():
+        return p
+    cand = SCENARIO_DIR / f"{name}.toml"
+    if cand.exists():
+        return cand
+    avail = ", ".join(sorted(q.stem for q in SCENARIO_DIR.glob("*.toml")))
+    raise ScenarioError(f"no scenario {name!r} (available: {avail})")
+
+
+def set_dotted(d: dict[str, Any], key: str, value: Any) -> None:
+    parts = key.split(".")
+    cur = d
+    for p in parts[:-1]:
+        nxt = cur.setdefault(p, {})
+        if not isinstance(nxt, dict):
+            raise ScenarioError(f"override {key}: {p} is not a table")
+        cur = nxt
+    cur[parts[-1]] = value
+
+
+def parse_value(text: str) -> Any:
+    """Parse the right-hand side of --set key=value as TOML (numbers, strings, arrays, booleans)."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+@dataclass
+class Scenario:
+    """A loaded, validated scenario."""
+
+    name: str
+    raw: dict[str, Any]
+    duration_s: float
+    seed: int
+    physics_hz: float
+    eta0: list[float]        # m, m, rad
+    nu0: list[float]         # m/s, m/s, rad/s
+    eta_d: list[float]       # m, m, rad
+    sea: SeaState
+    apply: str               # "thrusters" or "tau_c"
+    specs: list[ThrusterSpec]
+    f0: list[float]
+    alpha0: list[float]      # rad
+    faults: list[Fault]
+    ctrl_cfg: dict[str, Any]  # derived controller configuration (config.load + overrides)
+
+    @property
+    def title(self) -> str:
+        return str(self.raw.get("title", self.name))
+
+    @property
+    def dt_s(self) -> float:
+        return float(self.ctrl_cfg["dt_s"])
+
+    @property
+    def n_sub(self) -> int:
+        return int(round(self.physics_hz * self.dt_s))
+
+
+def load_scenario(name: str, overrides: dict[str, Any] | None = None,
+                  base_config: Path = cfgmod.DEFAULT_CONFIG) -> Scenario:
+    """Load scenarios/NAME.toml (or a path), apply dotted overrides, validate and derive."""
+    path = scenario_path(name)
+    with open(path, "rb") as fh:
+        raw = tomllib.load(fh)
+    raw = copy.deepcopy(raw)
+    for k, v in (overrides or {}).items():
+        set_dotted(raw, k, v)
+    return build(raw, base_config)
+
+
+def _vec(x: Any, n: int, what: str) -> list[float]:
+    try:
+        out = [float(v) for v in x]
+    except TypeError as exc:
+        raise ScenarioError(f"{what}: expected a list of {n} numbers") from exc
+    if len(out) != n or not all(math.isfinite(v) for v in out):
+        raise ScenarioError(f"{what}: expected {n} finite numbers, got {x!r}")
+    return out
+
+
+def build(raw: dict[str, Any], base_config: Path = cfgmod.DEFAULT_CONFIG) -> Scenario:
+    unknown = set(raw) - TOP_KEYS
+    if unknown:
+        raise ScenarioError(f"unknown top-level keys {sorted(unknown)}")
+    name = str(raw.get("name", "unnamed"))
+    duration = float(raw.get("duration_s", 500.0))
+    if not 0 < duration <= 1.0e5:
+        raise ScenarioError("duration_s must be in (0, 1e5]")
+    seed = int(raw.get("seed", 1))
+    physics_hz = float(raw.get("physics_hz", 50.0))
+    ini = raw.get("initial", {})
+    eta0 = _vec(ini.get("eta", [0, 0, 0]), 3, "initial.eta")
+    nu0 = _vec(ini.get("nu", [0, 0, 0]), 3, "initial.nu")
+    eta0[2] = math.radians(eta0[2])
+    nu0[2] = math.radians(nu0[2])
+    eta_d = _vec(raw.get("setpoint", {}).get("eta_d", [0, 0, 0]), 3, "setpoint.eta_d")
+    eta_d[2] = math.radians(eta_d[2])
+    try:
+        sea = sea_state_from(raw.get("sea", {"case": "none"}))
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(str(exc)) from exc
+
+    thr = dict(raw.get("thrusters", {}))
+    apply = str(thr.get("apply", "thrusters"))
+    if apply not in ("thrusters", "tau_c"):
+        raise ScenarioError("thrusters.apply must be 'thrusters' or 'tau_c'")
+
+    over = copy.deepcopy(raw.get("config", {}))
+    try:
+        base = cfgmod.load(base_config, over)
+    except cfgmod.ConfigError as exc:
+        raise ScenarioError(str(exc)) from exc
+    # thruster limits: one value for the plant and the allocator
+    thr_list = copy.deepcopy(base["alloc"]["thr"])
+    for t in thr_list:
+        if "f_max_N" in thr:
+            t["f_max_N"] = float(thr["f_max_N"])
+        if "df_N_s" in thr:
+            t["df_up_N_s"] = t["df_dn_N_s"] = float(thr["df_N_s"])
+        if "dalpha_max_deg_s" in thr:
+            t["dalpha_max_rad_s"] = math.radians(float(thr["dalpha_max_deg_s"]))
+        t["sectors"] = [[s["lo_rad"], s["hi_rad"]] for s in t["sectors"]]
+    over.setdefault("alloc", {})["thr"] = thr_list
+    try:
+        ctrl_cfg = cfgmod.load(base_config, over)
+    except cfgmod.ConfigError as exc:
+        raise ScenarioError(str(exc)) from exc
+    n = len(ctrl_cfg["alloc"]["thr"])
+    specs = [ThrusterSpec(x_m=t["x_m"], y_m=t["y_m"], f_max_N=t["f_max_N"], f_min_N=t["f_min_N"],
+                          df_up_N_s=t["df_up_N_s"], df_dn_N_s=t["df_dn_N_s"],
+                          dalpha_max_rad_s=t["dalpha_max_rad_s"], T_f_s=float(thr.get("T_f_s", 1.0)),
+                          T_a_s=float(thr.get("T_a_s", 0.5)))
+             for t in ctrl_cfg["alloc"]["thr"]]
+    for s in specs:
+        if s.T_f_s <= 0 or s.T_a_s <= 0:
+            raise ScenarioError("thrusters.T_f_s and T_a_s must be > 0")
+    f0 = _vec(ini.get("f_N", [0.0] * n), n, "initial.f_N")
+    alpha0 = [math.radians(a) for a in _vec(ini.get("alpha_deg", [0.0] * n), n, "initial.alpha_deg")]
+    try:
+        faults = [Fault(**fl) for fl in thr.get("faults", [])]
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"thrusters.faults: {exc}") from exc
+    scn = Scenario(name=name, raw=raw, duration_s=duration, seed=seed, physics_hz=physics_hz, eta0=eta0,
+                   nu0=nu0, eta_d=eta_d, sea=sea, apply=apply, specs=specs, f0=f0, alpha0=alpha0,
+                   faults=faults, ctrl_cfg=ctrl_cfg)
+    n_sub = physics_hz * scn.dt_s
+    if abs(n_sub - round(n_sub)) > 1e-9 or round(n_sub) < 1:
+        raise ScenarioError(f"physics_hz ({physics_hz}) must be a whole multiple of the control rate "
+                            f"({1.0 / scn.dt_s} Hz)")
+    if apply == "tau_c" and int(ctrl_cfg["alloc_enable"]) != 0:
+        raise ScenarioError("thrusters.apply = 'tau_c' needs config.alloc_enable = 0 (section 4.1)")
+    return scn

@@ -1,0 +1,210 @@
+"""The closed loop: ship (eq. 1) + sea (eq. 45) + thrusters around the compiled controller.
+
+One control period dt (config dt_s, 0.1 s) per iteration:
+  1. measure eta, nu (the true state: the paper's experiments have no sensor noise) and, in section 4.2 runs,
+     the thrusters' actual thrust and azimuth;
+  2. ControllerLink.exchange -> dp_ctrl_step (observer, law, ADS, allocator) -> commands;
+  3. n_sub = physics_hz * dt physics steps of h = dt / n_sub: hull RK4 with tau_T held over each physics step
+     (section 4.2: tau_T = B(alpha) f of the thruster model, which then moves toward its commands; section 4.1:
+     tau_T = tau_c, held over the whole control period) and the environment evaluated at every RK4 stage.
+
+Every step's controller input and output structs are copied (one memcpy each) into preallocated buffers and
+decoded into numpy arrays after the run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .environment import Environment, NoEnvironment
+from .link import ControllerLink, make_link
+from .scenario import Scenario
+from .thrusters import Thrusters
+from .vessel import Vessel
+
+
+@dataclass
+class Result:
+    """Time histories of one run (one row per control step, sampled at the start of the period)."""
+
+    scenario: Scenario
+    t: np.ndarray
+    eta: np.ndarray            # true pose, m, m, rad (psi unwrapped)
+    nu: np.ndarray
+    d: np.ndarray              # true environmental load at t, body axes, N, N, N m
+    tau_hull: np.ndarray       # thruster force acting on the hull at t, body axes
+    f_act: np.ndarray          # actual thrust, N
+    alpha_act: np.ndarray      # actual azimuth, rad
+    out: dict[str, np.ndarray]  # decoded dp_ctrl_out_t fields
+    status: np.ndarray         # dp_status_t per step
+    wall_s: float
+    counters: dict[str, int] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def eta_d(self) -> np.ndarray:
+        return np.asarray(self.scenario.eta_d)
+
+    def error(self) -> np.ndarray:
+        """e_eta = eta - eta_d (eq. 25) from the true state, e_psi wrapped to [-pi, pi), rad."""
+        e = self.eta - self.eta_d
+        e[:, 2] = (e[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        return e
+
+
+def struct_dtype(ffi: Any, cname: str) -> np.dtype:
+    """numpy dtype with the exact layout of a cffi struct (so a buffer of structs decodes with no copying)."""
+    prim = {"double": np.float64, "float": np.float32, "uint8_t": np.uint8, "uint16_t": np.uint16,
+            "uint32_t": np.uint32, "int": np.intc, "int8_t": np.int8, "int32_t": np.int32}
+    names, formats, offsets = [], [], []
+    for fname, fld in ffi.typeof(cname).fields:
+        ty = fld.type
+        shape: tuple[int, ...] = ()
+        while ty.kind == "array":
+            shape += (ty.length,)
+            ty = ty.item
+        base = prim[ty.cname]
+        names.append(fname)
+        formats.append((base, shape) if shape else base)
+        offsets.append(fld.offset)
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": ffi.sizeof(cname)})
+
+
+def run(scn: Scenario, link: ControllerLink | None = None, variant: str = "double", progress: bool = False,
+        record: Path | None = None, transport: str = "inproc") -> Result:
+    """Run one scenario to its end and return the time histories."""
+    n_thr = len(scn.specs)
+    own_link = link is None
+    if link is None:
+        link = make_link(transport, scn.ctrl_cfg, n_thr, variant)
+    recorder = None
+    if record is not None:
+        try:
+            from .record import Recorder  # type: ignore[import-not-found,unused-ignore]
+        except ImportError as exc:
+            raise RuntimeError("--record needs holdfast_sil/record.py (the replay recorder), which is not "
+                               f"installed in this tree ({exc})") from exc
+        recorder = Recorder(record, n_thr)
+    try:
+        return _run(scn, link, progress, recorder)
+    finally:
+        if recorder is not None:
+            recorder.close()
+        if own_link:
+            link.close()
+
+
+def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Any) -> Result:
+    dt = scn.dt_s
+    n_sub = scn.n_sub
+    h = dt / n_sub
+    n_steps = int(round(scn.duration_s / dt)) + 1
+    n_thr = len(scn.specs)
+    t_wall0 = time.perf_counter()
+    env: Environment | NoEnvironment
+    if scn.sea.enabled:
+        env = Environment(scn.sea, scn.duration_s + 2 * dt, h / 2.0, scn.seed)
+    else:
+        env = NoEnvironment()
+    load = env.load
+    ship = Vessel(scn.ctrl_cfg["model"]["M"], scn.ctrl_cfg["model"]["D"], scn.eta0, scn.nu0)
+    thr = Thrusters(specs=scn.specs, faults=scn.faults, f=list(scn.f0), alpha=list(scn.alpha0))
+    use_thr = scn.apply == "thrusters"
+    eta_d = list(scn.eta_d)
+    zeros = [0.0] * n_thr
+
+    ffi = link.core.ffi
+    in_sz = ffi.sizeof("dp_ctrl_in_t")
+    out_sz = ffi.sizeof("dp_ctrl_out_t")
+    buf_in = bytearray(in_sz * n_steps)
+    buf_out = bytearray(out_sz * n_steps)
+    mv_in = memoryview(buf_in)
+    mv_out = memoryview(buf_out)
+    src_in = ffi.buffer(link.last_in)
+    src_out = ffi.buffer(link.last_out)
+    ncol = 1 + 3 + 3 + 3 + 3 + 2 * n_thr
+    log = np.zeros((n_steps, ncol))
+    status = np.zeros(n_steps, dtype=np.int32)
+    cout = link.last_out
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=n_steps, desc=scn.name, unit="step", leave=False, mininterval=0.5)
+    # bumpless engage (what the node does when DP is switched on): xi = nu (= 0 = the paper's xi(0)), chi = 0,
+    # previous command = thruster feedback (matters only when the thrusters start turned or running)
+    if use_thr:
+        st = link.engage(ship.eta, ship.nu, eta_d, thr.f, thr.alpha, thr.avail_mask(0.0))
+    else:
+        st = link.engage(ship.eta, ship.nu, eta_d, zeros, zeros, thr.avail_mask(0.0))
+    if st != 0:
+        raise RuntimeError(f"dp_ctrl_reset refused the initial state (status {st})")
+    t = 0.0
+    for k in range(n_steps):
+        t = k * dt
+        ship.t = t
+        thr.apply_faults(t)
+        eta = ship.eta
+        nu = ship.nu
+        if use_thr:
+            f_fb, a_fb = thr.f, thr.alpha
+        else:
+            f_fb, a_fb = zeros, zeros
+        st = link.exchange(eta, nu, eta_d, f_fb, a_fb, thr.avail_mask(t))
+        status[k] = st
+        off = k * in_sz
+        mv_in[off:off + in_sz] = src_in
+        off = k * out_sz
+        mv_out[off:off + out_sz] = src_out
+        if recorder is not None:
+            recorder.append(link.last_in, cout)
+        dk = load(t, eta[2], nu[0], nu[1], nu[2])
+        if use_thr:
+            tau0 = thr.tau()
+        else:
+            tc = cout.tau_c
+            tau0 = (tc[0], tc[1], tc[2])
+        log[k] = (t, *eta, *nu, *dk, *tau0, *thr.f, *thr.alpha)
+        if k == n_steps - 1:
+            break
+        if use_thr:
+            fc = [cout.f_cmd_N[i] for i in range(n_thr)]
+            ac = [cout.alpha_cmd_rad[i] for i in range(n_thr)]
+            for j in range(n_sub):
+                if j:
+                    thr.apply_faults(ship.t)
+                ship.step(h, thr.tau(), load)
+                thr.step(h, fc, ac)
+        else:
+            for _ in range(n_sub):
+                ship.step(h, tau0, load)
+        if bar is not None and k % 200 == 0:
+            bar.update(200 if k else 1)
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - t_wall0
+
+    dto = struct_dtype(ffi, "dp_ctrl_out_t")
+    outs = np.frombuffer(bytes(buf_out), dtype=dto)
+    out = {name: np.array(outs[name], dtype=float) for name in dto.names}
+    for name in ("f_cmd_N", "alpha_cmd_rad"):
+        out[name] = out[name][:, :n_thr]
+    counters = link.counters() if hasattr(link, "counters") else {}
+    c = 1
+    res = Result(scenario=scn, t=log[:, 0], eta=log[:, c:c + 3], nu=log[:, c + 3:c + 6], d=log[:, c + 6:c + 9],
+                 tau_hull=log[:, c + 9:c + 12], f_act=log[:, c + 12:c + 12 + n_thr],
+                 alpha_act=log[:, c + 12 + n_thr:c + 12 + 2 * n_thr], out=out, status=status, wall_s=wall,
+                 counters=counters, info={"n_sub": n_sub, "h_s": h, "dt_s": dt, "in_dtype_size": in_sz,
+                                          "thr_saturated_steps": thr.n_saturated})
+    res.info["inputs"] = np.frombuffer(bytes(buf_in), dtype=struct_dtype(ffi, "dp_ctrl_in_t"))
+    return res
+
+
+def wrap(a: float) -> float:
+    return a - 2 * math.pi * math.floor((a + math.pi) / (2 * math.pi))
