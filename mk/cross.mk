@@ -89,15 +89,21 @@ $(CROSS_DIR)/$(1)/port/dp_sizes.o: $(PORT_CM_DIR)/dp_sizes.c $(CORE_HDR) $$(if $
 CROSS_PORT_OBJ_$(1) := $(CROSS_DIR)/$(1)/port/startup.o $(CROSS_DIR)/$(1)/port/dp_semihost.o \
                        $(CROSS_DIR)/$(1)/port/dp_cal.o $(CROSS_DIR)/$(1)/port/dp_cal_S.o
 
+$(CROSS_DIR)/$(1)/port/dp_replay_state.o: $(CROSS_DIR)/dp_replay_state.c $(PORT_CM_HDR) $(CORE_HDR)
+	@mkdir -p $$(@D)
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) -I$(PORT_CM_DIR) -c $$< -o $$@
+
 # QEMU replay image (SysTick under -icount) and the same replay for a real board (DWT CYCCNT)
 $(CROSS_DIR)/$(1)/replay.elf: $$(CROSS_PORT_OBJ_$(1)) $(CROSS_DIR)/$(1)/port/dp_board_qemu.o \
-                              $(CROSS_DIR)/$(1)/port/replay_main.o $(CROSS_DIR)/$(1)/libholdfast_core.a \
+                              $(CROSS_DIR)/$(1)/port/replay_main.o $(CROSS_DIR)/$(1)/port/dp_replay_state.o \
+                              $(CROSS_DIR)/$(1)/libholdfast_core.a \
                               $(PORT_CM_DIR)/mps2.ld $(PORT_CM_DIR)/cortex-m.ld
 	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_LDFLAGS) -T mps2.ld -Wl,-Map=$$(@:.elf=.map) \
 	  $$(filter %.o %.a,$$^) $(CROSS_LDLIBS) -o $$@
 
 $(CROSS_DIR)/$(1)/replay-dwt.elf: $$(CROSS_PORT_OBJ_$(1)) $(CROSS_DIR)/$(1)/port/dp_board_dwt.o \
-                                  $(CROSS_DIR)/$(1)/port/replay_main.o $(CROSS_DIR)/$(1)/libholdfast_core.a \
+                                  $(CROSS_DIR)/$(1)/port/replay_main.o $(CROSS_DIR)/$(1)/port/dp_replay_state.o \
+                              $(CROSS_DIR)/$(1)/libholdfast_core.a \
                                   $(PORT_CM_DIR)/board-example.ld $(PORT_CM_DIR)/cortex-m.ld
 	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_LDFLAGS) -T board-example.ld -Wl,-Map=$$(@:.elf=.map) \
 	  $$(filter %.o %.a,$$^) $(CROSS_LDLIBS) -o $$@
@@ -114,6 +120,11 @@ endef
 $(foreach t,$(CROSS_TARGETS),$(eval $(call CROSS_TARGET_RULES,$(t))))
 
 CROSS_ALL := $(foreach t,$(CROSS_TARGETS),$(CROSS_ALL_$(t)))
+
+# The replay's loader of the host's controller state (conformance from the same state; tools/wcet/state.py)
+$(CROSS_DIR)/dp_replay_state.c: $(CORE_HDR) $(WCET_TOOLS)/state.py | deps
+	@mkdir -p $(@D)
+	$(PY) $(WCET_TOOLS)/state.py --c $@
 
 .PHONY: cross cross-check wcet wcet-selftest size-report
 

@@ -84,4 +84,14 @@ fuzz-node: $(addprefix $(FUZZ_DIR)/,$(FUZZ_TARGETS))
 	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' $(FUZZ_DIR)/$$f.log; \
 	done
 
+# mk/cross.mk (included before this file) declares the Cortex-M node libraries; their object lists can only be
+# known here, where NODE_SRC is defined (prerequisites are expanded when a rule is read).
+ifdef CROSS_TARGETS
+$(foreach t,$(CROSS_TARGETS),$(eval $(CROSS_DIR)/$(t)/libholdfast_node.a: \
+  $(patsubst $(NODE_DIR)/%.c,$(CROSS_DIR)/$(t)/node/%.o,$(NODE_SRC))))
+endif
+
+# The cffi modules (mk/py.mk) compile the node with these generated codecs.
+$(PY_EXT): $(NODE_GEN_DEPS) $(NODE_DBC)
+
 TEST_TARGETS += test-node fuzz-node

@@ -12,8 +12,9 @@ VM_KVER ?= $(shell for k in $$(ls /lib/modules 2>/dev/null | sort -rV); do \
 VM_INITRD := $(VM_DIR)/initramfs.cpio.gz
 VM_TIMEOUT ?= 420
 VM_RUN := tools/vm/vm-run --kver $(VM_KVER) --initrd $(VM_INITRD) --timeout $(VM_TIMEOUT)
-# What the VM tests need built on the host before boot (the node's cffi module, holdfastd).
-VM_TEST_DEPS := $(VM_INITRD) $(PY_EXT) $(if $(wildcard firmware/node/dp_node.h),$(HOLDFASTD))
+# What the VM tests need built on the host before boot: the cffi modules (with the node) and holdfastd
+# (mk/linux.mk, included after this fragment: hence the literal path).
+VM_TEST_DEPS := $(VM_INITRD) $(PY_EXT) $(BUILD)/linux/holdfastd
 
 $(VM_INITRD): tools/vm/mkinitramfs.sh tools/vm/init | deps
 	@test -n "$(VM_KVER)" || { echo "vm: no kernel with /boot/vmlinuz-K and /lib/modules/K (linux-image-amd64)"; exit 1; }

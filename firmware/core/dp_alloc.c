@@ -23,8 +23,11 @@
 
 /** Jacobi sweeps for the 3x3 eigen-decomposition in init (quadratic convergence: 6 are plenty in double). */
 #define DP_ALLOC_JACOBI_SWEEPS 12
-/** Multiplier tolerance of the active-set KKT test, relative to the round-off scale of the gradient (D-ALLOC-5). */
-#define DP_ALLOC_KKT_REL (DP_R(1000.0) * DP_REAL_EPS)
+/**
+ * Multiplier tolerance of the active-set KKT test, relative to sum_j |H_ij z_j| + |g_i|: n eps times that sum is
+ * the a-priori bound on the round-off of the gradient entry (a dot product of n <= DP_QP_N_MAX terms; D-ALLOC-5).
+ */
+#define DP_ALLOC_KKT_REL ((dp_real_t)DP_QP_N_MAX * DP_REAL_EPS)
 /** Cholesky pivot floor, relative to the pivot's diagonal entry: smaller pivots mean "not positive definite". */
 #define DP_ALLOC_PIVOT_REL (DP_R(16.0) * DP_REAL_EPS)
 /** Eigenvalues of B_ext B_ext^T below this fraction of the largest are treated as zero in the pseudo-inverse. */

@@ -86,7 +86,7 @@ typedef struct {
     dp_vec3_t residual;      /**< tau_c - tau_achieved */
 } dp_alloc_info_t;
 
-/** Allocator state. Caller allocates; about 1.3 KiB at DP_N_THR_MAX = 8 in float. */
+/** Allocator state. Caller allocates; 2268 B in float, 4504 B in double at DP_N_THR_MAX = 8. */
 typedef struct {
     dp_alloc_cfg_t cfg;
     dp_real_t f_prev_N[DP_N_THR_MAX];         /**< f0: previous command (eq. 44), N */
@@ -139,7 +139,9 @@ dp_status_t dp_alloc_qp_solve(const dp_alloc_qp_t *qp, uint16_t max_iter, dp_rea
  * @param info       out (may be NULL): iterations, convergence, achieved force, residual
  * @return DP_OK; DP_ERR_NOT_CONVERGED (cap hit, output valid and feasible); DP_ERR_NO_THRUSTER (no thruster
  *         available: all f = 0); DP_ERR_NANINF (tau_c not finite: output = previous command ramped toward zero
- *         at the fall-rate limit, azimuth held; counted in n_rejected).
+ *         at the fall-rate limit, azimuth held; counted in n_rejected); DP_ERR_SINGULAR (a reduced Hessian was not
+ *         positive definite in dp_real_t: output = the last feasible iterate, counted in n_cap_hits; unreachable
+ *         for a configuration dp_alloc_init accepted, whose conditioning guard excludes it, D-ALLOC-5).
  */
 dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t avail_mask, dp_real_t *f_cmd_N,
                            dp_real_t *alpha_cmd_rad, dp_alloc_info_t *info);

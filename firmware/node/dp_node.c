@@ -176,6 +176,16 @@ void dp_node_geo_from_local(const dp_node_t *self, dp_real_t x_m, dp_real_t y_m,
 /* Nav                                                                                                               */
 /* ---------------------------------------------------------------------------------------------------------------- */
 
+static void nav_invalid(dp_node_t *self, uint8_t bit, int bad)
+{
+    self->nav_invalid = (uint8_t)(bad ? (self->nav_invalid | bit) : (self->nav_invalid & ~bit));
+    if (self->nav_invalid) {
+        self->alarms |= DP_NODE_ALARM_NAV_INVALID;
+    } else {
+        self->alarms &= ~DP_NODE_ALARM_NAV_INVALID;
+    }
+}
+
 dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7, dp_real_t vn_m_s,
                                  dp_real_t ve_m_s, uint64_t t_us)
 {
@@ -184,23 +194,23 @@ dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7
     const dp_real_t vmax = self->cfg.ctrl.limits.speed_max_m_s;
     if (lat_e7 < -900000000 || lat_e7 > 900000000 || lon_e7 < -1800000000 || lon_e7 > 1800000000) {
         self->n_nav_rejected++;
-        self->alarms |= DP_NODE_ALARM_NAV_INVALID;
+        nav_invalid(self, 1u, 1);
         return DP_ERR_RANGE;
     }
     if (!dp_isfinite(vn_m_s) || !dp_isfinite(ve_m_s)) {
         self->n_nav_rejected++;
-        self->alarms |= DP_NODE_ALARM_NAV_INVALID;
+        nav_invalid(self, 1u, 1);
         return DP_ERR_NANINF;
     }
     if (DP_FABS(vn_m_s) > vmax || DP_FABS(ve_m_s) > vmax) {
         self->n_nav_rejected++;
-        self->alarms |= DP_NODE_ALARM_NAV_INVALID;
+        nav_invalid(self, 1u, 1);
         return DP_ERR_RANGE;
     }
     if (!self->datum_valid) {
         if (lat_e7 < -890000000 || lat_e7 > 890000000) {
             self->n_nav_rejected++;
-            self->alarms |= DP_NODE_ALARM_NAV_INVALID;
+            nav_invalid(self, 1u, 1);
             return DP_ERR_RANGE;
         }
         set_datum(self, lat_e7, lon_e7);
@@ -208,7 +218,7 @@ dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7
     dp_node_geo_to_local(self, lat_e7, lon_e7, &x, &y);
     if (!(DP_FABS(x) <= self->cfg.nav_max_dist_m) || !(DP_FABS(y) <= self->cfg.nav_max_dist_m)) {
         self->n_nav_rejected++;
-        self->alarms |= DP_NODE_ALARM_NAV_INVALID;
+        nav_invalid(self, 1u, 1);
         return DP_ERR_RANGE;
     }
     self->nav.x_m = x;
@@ -220,7 +230,7 @@ dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7
     self->nav.t_pos_us = t_us;
     self->nav.have_pos = 1u;
     self->n_nav_ok++;
-    self->alarms &= ~DP_NODE_ALARM_NAV_INVALID;
+    nav_invalid(self, 1u, 0);
     return DP_OK;
 }
 
@@ -228,12 +238,12 @@ dp_status_t dp_node_nav_attitude(dp_node_t *self, dp_real_t yaw_rad, dp_real_t y
 {
     if (!dp_isfinite(yaw_rad) || !dp_isfinite(yawspeed_rad_s)) {
         self->n_nav_rejected++;
-        self->alarms |= DP_NODE_ALARM_NAV_INVALID;
+        nav_invalid(self, 2u, 1);
         return DP_ERR_NANINF;
     }
     if (DP_FABS(yaw_rad) > DP_R(2.0) * DP_PI || DP_FABS(yawspeed_rad_s) > self->cfg.ctrl.limits.yaw_rate_max_rad_s) {
         self->n_nav_rejected++;
-        self->alarms |= DP_NODE_ALARM_NAV_INVALID;
+        nav_invalid(self, 2u, 1);
         return DP_ERR_RANGE;
     }
     self->nav.psi_rad = dp_wrap_pi(yaw_rad);
@@ -241,7 +251,7 @@ dp_status_t dp_node_nav_attitude(dp_node_t *self, dp_real_t yaw_rad, dp_real_t y
     self->nav.t_att_us = t_us;
     self->nav.have_att = 1u;
     self->n_nav_ok++;
-    self->alarms &= ~DP_NODE_ALARM_NAV_INVALID;
+    nav_invalid(self, 2u, 0);
     return DP_OK;
 }
 
@@ -260,7 +270,7 @@ int dp_node_nav_fresh(const dp_node_t *self, uint64_t t_us)
     return dp_node_nav_age_us(self, t_us) <= self->cfg.nav_stale_us;
 }
 
-/** eta and nu from the latest nav: nu = J(psi)^T [vn, ve, r] (eq. 1, earth -> body). */
+/** eta and nu from the latest nav: nu = J(psi)^T [vn, ve, r] (eq. 1, earth -> body; D-NODE-3). */
 static void nav_eta_nu(const dp_node_t *self, dp_vec3_t eta, dp_vec3_t nu)
 {
     dp_vec3_t v_ned;
@@ -429,7 +439,7 @@ static void fill_ctrl_in(const dp_node_t *self, dp_ctrl_in_t *in)
     dp_vcopy(in->eta_d, self->sp);
     dp_vcopy(in->eta_d_dot, self->sp_rate);
     for (i = 0u; i < self->cfg.ctrl.alloc.n_thr; ++i) {
-        /* a thruster whose feedback timed out contributes nothing to tau_T (its drive has stopped) */
+        /* a thruster whose feedback timed out contributes nothing to tau_T (its drive has stopped, D-NODE-5) */
         in->f_fb_N[i] = (self->thr[i].reason == DP_NODE_THR_TIMEOUT ||
                          self->thr[i].reason == DP_NODE_THR_NEVER_SEEN) ? DP_R(0.0) : self->thr[i].f_fb_N;
         in->alpha_fb_rad[i] = self->thr[i].alpha_fb_rad;
@@ -533,7 +543,8 @@ dp_status_t dp_node_set_setpoint(dp_node_t *self, dp_real_t x_m, dp_real_t y_m, 
     return DP_OK;
 }
 
-/** Move the setpoint toward its target: |d sp_xy| <= sp_speed dt, |d sp_psi| <= sp_yaw_rate dt; rate = eta_d_dot. */
+/** Move the setpoint toward its target (D-NODE-4): |d sp_xy| <= sp_speed dt, |d sp_psi| <= sp_yaw_rate dt;
+ *  the rate is the law's eta_d_dot (eq. 27). */
 static void setpoint_step(dp_node_t *self)
 {
     const dp_real_t dt = self->cfg.ctrl.dt_s;
@@ -567,6 +578,7 @@ static void setpoint_step(dp_node_t *self)
 /* Tick                                                                                                              */
 /* ---------------------------------------------------------------------------------------------------------------- */
 
+/** STANDBY: thrust ramps to zero at the fall-rate limit df_dn (eq. 44's own limit), enable kept until 0 (D-NODE-8). */
 static void ramp_down(dp_node_t *self)
 {
     unsigned i;
@@ -712,7 +724,7 @@ dp_status_t dp_node_tick(dp_node_t *self, uint64_t t_us)
         if (age <= self->cfg.nav_stale_us) {
             st = run_auto(self, t_us);
         } else {
-            /* nav stale but not timed out: hold the previous commands (dp_ctrl.h: the node decides) */
+            /* nav stale but not timed out: hold the previous commands (dp_ctrl.h: the node decides; D-NODE-1) */
             self->n_nav_stale_ticks++;
             for (i = 0u; i < n_thr; ++i) {
                 self->thr[i].cmd_enable = self->thr[i].available;

@@ -275,6 +275,7 @@ typedef struct {
     uint64_t t_rej_start_us;    /**< start of the current run of rejected control steps (0: none) */
     uint32_t alarms_prev;       /**< alarms of the previous tick (for STATUSTEXT on change) */
     uint32_t avail_prev;        /**< avail_mask of the previous tick (for STATUSTEXT on change) */
+    uint8_t nav_invalid;        /**< bit 0: last position message rejected, bit 1: last attitude rejected */
 
     /* counters (events, never errors of the call) */
     uint32_t n_time_backwards;  /**< calls refused: t_us earlier than a previous call */

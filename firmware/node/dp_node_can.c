@@ -42,7 +42,8 @@ uint8_t dp_node_crc8(uint32_t id, const uint8_t data[8])
     for (k = 0u; k < 9u; ++k) {
         crc = (uint8_t)(crc ^ bytes[k]);
         for (b = 0u; b < 8u; ++b) {
-            crc = (crc & 0x80u) ? (uint8_t)((uint8_t)(crc << 1) ^ 0x1Du) : (uint8_t)(crc << 1);
+            const uint8_t shifted = (uint8_t)((unsigned)crc << 1);
+            crc = (crc & 0x80u) ? (uint8_t)(shifted ^ 0x1Du) : shifted;
         }
     }
     return (uint8_t)(crc ^ 0xFFu);

@@ -330,8 +330,16 @@ static void send_actuators(dp_node_t *self)
 
 static void send_vect(dp_node_t *self, const char *name, const dp_vec3_t v)
 {
+    /* the library copies all 10 bytes of the name field: pad the literal */
+    char nm[MAVLINK_MSG_DEBUG_VECT_FIELD_NAME_LEN];
+    size_t k = 0u;
+    memset(nm, 0, sizeof(nm));
+    while (k < sizeof(nm) && name[k] != '\0') {
+        nm[k] = name[k];
+        k++;
+    }
     BEGIN_TX();
-    (void)mavlink_msg_debug_vect_pack_status(SYS, name, self->t_last_us - self->t_init_us, (float)v[0],
+    (void)mavlink_msg_debug_vect_pack_status(SYS, nm, self->t_last_us - self->t_init_us, (float)v[0],
                                              (float)v[1], (float)v[2]);
     push_msg(self);
 }
@@ -532,7 +540,8 @@ static void handle_command(dp_node_t *self, const mavlink_message_t *msg, uint16
         const float base = p[0];
         const float custom = p[1];
         if (!dp_isfinite((dp_real_t)base) || !dp_isfinite((dp_real_t)custom) || base < 0.0f || base > 255.0f ||
-            !(((unsigned)base) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) || !(custom >= 0.0f && custom <= 1.0f) || (custom > 0.0f && custom < 1.0f)) {
+            !(((unsigned)base) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) || !(custom >= 0.0f && custom <= 1.0f) ||
+            (custom > 0.0f && custom < 1.0f)) {
             res = MAV_RESULT_DENIED;
             self->n_mav_bad_payload++;
         } else {

@@ -18,7 +18,7 @@ typedef enum {
     PT_U8 = 1,   /* uint8_t */
     PT_U16 = 2,  /* uint16_t */
     PT_U32MS = 3,/* uint32_t in us, parameter in ms */
-    PT_INT = 4   /* int or enum */
+    PT_INT = 4   /* int or enum (enum size is the ABI's: 1 byte on arm-none-eabi, 4 on the host) */
 } ptype_t;
 
 #define PF_COLD 0x01u /* structural: STANDBY only */
@@ -31,22 +31,24 @@ typedef struct {
     uint8_t flags;
     uint16_t off;
     uint16_t off2;
+    uint8_t size;  /* bytes of the field (PT_INT: 1, 2 or 4) */
     float min;
     float max;
 } pdef_t;
 
-DP_STATIC_ASSERT(sizeof(dp_obs_kind_t) == sizeof(int) && sizeof(dp_law_kind_t) == sizeof(int) &&
-                 sizeof(dp_phidot_mode_t) == sizeof(int) && sizeof(dp_theta_mode_t) == sizeof(int) &&
-                 sizeof(dp_nitsm_sign_t) == sizeof(int), enums_are_int);
+DP_STATIC_ASSERT(sizeof(dp_obs_kind_t) <= 4 && sizeof(dp_law_kind_t) <= 4 && sizeof(dp_phidot_mode_t) <= 4 &&
+                 sizeof(dp_theta_mode_t) <= 4 && sizeof(int) <= 4, int_fields_fit_4_bytes);
 DP_STATIC_ASSERT(sizeof(dp_node_cfg_t) < 65535u, cfg_offsets_fit_u16);
 
 #define OFF(fld) ((uint16_t)offsetof(dp_node_cfg_t, fld))
 #define NOOFF 0xFFFFu
-#define P(nm, ty, fl, fld, lo, hi) { nm, ty, fl, OFF(fld), NOOFF, lo, hi }
+#define SZ(fld) ((uint8_t)sizeof(((const dp_node_cfg_t *)0)->fld))
+#define P(nm, ty, fl, fld, lo, hi) { nm, ty, fl, OFF(fld), NOOFF, SZ(fld), lo, hi }
 #define PR(nm, fld, lo, hi, fl) P(nm, PT_REAL, fl, fld, lo, hi)
 #define PV3(pre, fld, lo, hi, fl) PR(pre "_X", fld[0], lo, hi, fl), PR(pre "_Y", fld[1], lo, hi, fl), \
                                   PR(pre "_N", fld[2], lo, hi, fl)
-#define PKCHI(sfx, k) { "ADS_KCHI" sfx, PT_REAL, PF_KCHI, OFF(ctrl.ads.K_chi[k]), OFF(ctrl.law.K_chi[k]), 0.0f, 1e3f }
+#define PKCHI(sfx, k) { "ADS_KCHI" sfx, PT_REAL, PF_KCHI, OFF(ctrl.ads.K_chi[k]), OFF(ctrl.law.K_chi[k]), \
+                        SZ(ctrl.ads.K_chi[k]), 0.0f, 1e3f }
 /* Thrust limits cannot exceed the CAN frame's thrust range (holdfast.dbc THRUST_SP: +-163835 N). */
 #define PTHR(i)                                                                                                    \
     PR("THR" #i "_X", ctrl.alloc.thr[i - 1].x_m, -500.0f, 500.0f, PF_COLD),                                        \
@@ -199,6 +201,39 @@ int dp_node_param_find(const char *name, size_t maxlen)
     return -1;
 }
 
+/* Integer fields of 1, 2 or 4 bytes (ints and enums; enum values here are small and non-negative). */
+static int32_t read_int(const unsigned char *p, uint8_t size)
+{
+    if (size == 1u) {
+        int8_t v;
+        memcpy(&v, p, 1u);
+        return v;
+    }
+    if (size == 2u) {
+        int16_t v;
+        memcpy(&v, p, 2u);
+        return v;
+    }
+    {
+        int32_t v;
+        memcpy(&v, p, 4u);
+        return v;
+    }
+}
+
+static void write_int(unsigned char *p, uint8_t size, int32_t value)
+{
+    if (size == 1u) {
+        const int8_t v = (int8_t)value;
+        memcpy(p, &v, 1u);
+    } else if (size == 2u) {
+        const int16_t v = (int16_t)value;
+        memcpy(p, &v, 2u);
+    } else {
+        memcpy(p, &value, 4u);
+    }
+}
+
 float dp_node_param_value(const dp_node_cfg_t *cfg, uint16_t idx)
 {
     const unsigned char *p = (const unsigned char *)cfg + k_params[idx].off;
@@ -218,11 +253,8 @@ float dp_node_param_value(const dp_node_cfg_t *cfg, uint16_t idx)
         memcpy(&v, p, sizeof(v));
         return (float)(v / 1000u);
     }
-    case PT_INT: {
-        int v;
-        memcpy(&v, p, sizeof(v));
-        return (float)v;
-    }
+    case PT_INT:
+        return (float)read_int(p, k_params[idx].size);
     default: {
         dp_real_t v;
         memcpy(&v, p, sizeof(v));
@@ -231,7 +263,7 @@ float dp_node_param_value(const dp_node_cfg_t *cfg, uint16_t idx)
     }
 }
 
-static void write_field(dp_node_cfg_t *cfg, uint16_t off, uint8_t type, float value)
+static void write_field(dp_node_cfg_t *cfg, uint16_t off, uint8_t type, uint8_t size, float value)
 {
     unsigned char *p = (unsigned char *)cfg + off;
     switch (type) {
@@ -250,11 +282,9 @@ static void write_field(dp_node_cfg_t *cfg, uint16_t off, uint8_t type, float va
         memcpy(p, &v, sizeof(v));
         break;
     }
-    case PT_INT: {
-        const int v = (int)value;
-        memcpy(p, &v, sizeof(v));
+    case PT_INT:
+        write_int(p, size, (int32_t)value);
         break;
-    }
     default: {
         const dp_real_t v = (dp_real_t)value;
         memcpy(p, &v, sizeof(v));
@@ -316,9 +346,9 @@ static dp_status_t param_set_checked(dp_node_t *self, uint16_t idx, float value)
         return DP_ERR_STATE;
     }
     self->cfg_scratch = self->cfg;
-    write_field(&self->cfg_scratch, d->off, d->type, value);
+    write_field(&self->cfg_scratch, d->off, d->type, d->size, value);
     if (d->off2 != NOOFF) {
-        write_field(&self->cfg_scratch, d->off2, d->type, value);
+        write_field(&self->cfg_scratch, d->off2, d->type, d->size, value);
     }
     st = dp_node_validate_cfg(&self->cfg_scratch);
     if (st != DP_OK) {
@@ -335,8 +365,8 @@ static dp_status_t param_set_checked(dp_node_t *self, uint16_t idx, float value)
             return st; /* cannot happen: the same cfg was accepted on the scratch controller */
         }
     } else {
-        /* AUTO: hot parameters only (PF_COLD refused above). The validated module configurations replace the
-         * running ones; the states (xi, L_hat, chi, integrals, previous command, warm start) are kept. */
+        /* AUTO (D-NODE-6): hot parameters only (PF_COLD refused above). The validated module configurations
+         * replace the running ones; the states (xi, L_hat, chi, integrals, previous command, warm start) are kept. */
         self->ctrl.obs.cfg = self->scratch.obs.cfg;
         if (self->ctrl.obs.cfg.kind == DP_OBS_SMDO) {
             dp_vcopy(self->ctrl.obs.L_hat, self->ctrl.obs.cfg.L_d);

@@ -4,7 +4,9 @@
 
 Two modules are built, from the same C sources the firmware uses (no re-implementation in Python):
 ``holdfast_sil._hf_core_d`` (double, the host reference build) and ``holdfast_sil._hf_core_f`` (float32, the
-target's arithmetic). The cdef is the preprocessed public header ``dp_ctrl.h``, so it can never drift from it.
+target's arithmetic). When the node exists, ``holdfast_sil._hf_node_d`` / ``_hf_node_f`` add the DP node
+(firmware/node/) with its build-time generated CAN and MAVLink codecs on top of the core.
+The cdef is the preprocessed public header ``dp_ctrl.h``, so it can never drift from it.
 The generated default configuration (tools/gen_config.py) is compiled in.
 """
 
@@ -74,12 +76,68 @@ def build(variant: str) -> Path:
     return target
 
 
+# ---- the DP node (firmware/node/): a third pair of modules, _hf_node_d / _hf_node_f ----------------------------
+NODE = REPO / "firmware" / "node"
+GEN_CAN = BUILD / "gen" / "can"
+GEN_MAV = BUILD / "gen" / "mavlink"
+#: node API helpers exposed beyond dp_node.h (sizes the tests need)
+NODE_CDEF_EXTRA = """
+#define DP_NODE_CAN_TXQ_LEN ...
+#define DP_NODE_MAV_TXBUF_LEN ...
+#define DP_NODE_PARAM_NAME_LEN ...
+#define DP_NODE_SIGN_KEY_LEN ...
+"""
+
+
+def ensure_node_gen() -> None:
+    """Generate the CAN codec (cantools, from holdfast.dbc) and the MAVLink C library (mavgen) if missing/stale."""
+    dbc = NODE / "holdfast.dbc"
+    can_h = GEN_CAN / "holdfast_can.h"
+    if not can_h.exists() or can_h.stat().st_mtime < dbc.stat().st_mtime:
+        subprocess.run([sys.executable, str(REPO / "tools" / "codegen" / "gen_can.py"), str(dbc), str(GEN_CAN)],
+                       check=True)
+    if not (GEN_MAV / "common" / "mavlink.h").exists():
+        subprocess.run([sys.executable, str(REPO / "tools" / "codegen" / "gen_mavlink.py"), str(GEN_MAV)],
+                       check=True, stdout=subprocess.DEVNULL)
+
+
+def build_node(variant: str) -> Path:
+    """The node with the core and the generated codecs; cdef = preprocessed dp_node.h (includes dp_ctrl.h)."""
+    double = variant == "double"
+    name = "_hf_node_d" if double else "_hf_node_f"
+    defines = ["-DDP_REAL_DOUBLE=1"] if double else ["-DDP_REAL_DOUBLE=0"]
+    ensure_gen_cfg()
+    ensure_node_gen()
+    ffi = cffi.FFI()
+    ffi.cdef(preprocess(NODE / "dp_node.h", defines, [NODE, CORE]) + NODE_CDEF_EXTRA)
+    sources = (sorted(str(p) for p in CORE.glob("*.c")) + [str(GEN_CFG)]
+               + sorted(str(p) for p in NODE.glob("*.c")))
+    ffi.set_source(
+        f"holdfast_sil.{name}",
+        '#include "dp_node.h"\n',
+        sources=sources,
+        include_dirs=[str(NODE), str(CORE), str(GEN_CAN)],
+        define_macros=[("DP_REAL_DOUBLE", "1" if double else "0")],
+        extra_compile_args=["-std=c99", "-O2", "-Wall", "-Wextra", "-Wno-unused-parameter",
+                            "-isystem", str(GEN_MAV)],
+        libraries=["m"],
+    )
+    tmp = BUILD / "cffi" / f"node-{variant}"
+    tmp.mkdir(parents=True, exist_ok=True)
+    so = Path(ffi.compile(tmpdir=str(tmp), verbose=False))
+    target = PKG / so.name
+    target.write_bytes(so.read_bytes())
+    return target
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description="build holdfast cffi modules")
     ap.add_argument("--variant", choices=["double", "float", "all"], default="all")
     args = ap.parse_args()
     for v in (["double", "float"] if args.variant == "all" else [args.variant]):
         print(f"built {build(v)}")
+        if (NODE / "dp_node.h").exists():
+            print(f"built {build_node(v)}")
     return 0
 
 

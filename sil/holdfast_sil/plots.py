@@ -36,6 +36,14 @@ def _err(r: Result) -> np.ndarray:
     return e
 
 
+def _deg_broken(a_rad: np.ndarray) -> np.ndarray:
+    """Azimuth in deg with NaN where it wraps through +-180 (no vertical lines across the plot)."""
+    d = np.degrees(np.asarray(a_rad, dtype=float))
+    jump = np.abs(np.diff(d)) > 180.0
+    d[1:][jump] = np.nan
+    return d
+
+
 def _kn(x: np.ndarray) -> np.ndarray:
     return x / 1.0e3
 
@@ -61,13 +69,15 @@ def three(path: Path, title: str, t: np.ndarray, series: Sequence[tuple[str, np.
             if refs is not None:
                 iax.axhline(refs[i], color="k", lw=0.6, ls=":")
             iax.tick_params(labelsize=7)
+            iax.ticklabel_format(axis="y", useOffset=False)
             iax.grid(True, alpha=0.3)
-    axes[0].legend(loc="upper left", fontsize=8, ncol=3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, 0.955), frameon=False)
     axes[-1].set_xlabel("t (s)")
     if xlim:
         axes[-1].set_xlim(*xlim)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.93))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -85,8 +95,8 @@ def thrusters_fig(path: Path, title: str, r: Result) -> Path:
         a.set_ylabel(f"f{i + 1} (kN)")
         a.grid(True, alpha=0.3)
         b = axes[i, 1]
-        b.plot(r.t, np.degrees(r.out["alpha_cmd_rad"][:, i]), "--", color="tab:blue", lw=0.9, label="command")
-        b.plot(r.t, np.degrees(r.alpha_act[:, i]), "-", color="tab:red", lw=1.1, label="actual")
+        b.plot(r.t, _deg_broken(r.out["alpha_cmd_rad"][:, i]), "--", color="tab:blue", lw=0.9, label="command")
+        b.plot(r.t, _deg_broken(r.alpha_act[:, i]), "-", color="tab:red", lw=1.1, label="actual")
         b.set_ylabel(f"alpha{i + 1} (deg)")
         b.set_ylim(-185, 185)
         b.grid(True, alpha=0.3)

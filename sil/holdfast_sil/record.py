@@ -13,13 +13,15 @@ File format, version 1 (little-endian, every field 4-byte aligned)::
      14  u16  source: which core produced the recorded outputs (0 float32, 1 double, 0xFFFF unknown)
      16  u32  cfg_len: 0 (replay with dp_ctrl_default_cfg) or sizeof(dp_ctrl_cfg_t) of the float32 build
      20  u32  rec_bytes = 128 + 16 n_thr
-     24  8x   reserved (zero)
+     24  u32  state_words: 0, or the number of state words after each SYNC record (tools/wcet/state.py)
+     28  4x   reserved (zero)
     configuration: cfg_len bytes, the raw float32 dp_ctrl_cfg_t (host and target layouts are checked equal by
                    tools/wcet/layout.py at build time)
     records, rec_bytes each:
       u32 kind            1 STEP (dp_ctrl_step), 2 RESET (dp_ctrl_reset with these inputs), 3 INIT
                           (dp_ctrl_init with the header's configuration), 4 PROBE (a STEP plus the allocator
-                          bound probe of the replay)
+                          bound probe of the replay), 5 SYNC (a STEP from the state that follows the record:
+                          state_words u32, the host's controller state before the step; conformance checks)
       inputs   f32 eta[3], nu[3], eta_d[3], eta_d_dot[3], eta_d_ddot[3], f_fb_N[n], alpha_fb_rad[n];
                u32 avail_mask
       outputs  i32 status (-128 = not recorded), u32 flags, u32 alloc_iter,
@@ -31,7 +33,6 @@ which is what the target receives; a double-build run therefore replays the floa
 
 from __future__ import annotations
 
-import math
 import struct
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,11 +42,12 @@ import numpy as np
 
 MAGIC = b"HFREC1\r\n"
 VERSION = 1
-HEADER = struct.Struct("<8sHHHHII8x")
+HEADER = struct.Struct("<8sHHHHIII4x")
 KIND_STEP = 1
 KIND_RESET = 2
 KIND_INIT = 3
 KIND_PROBE = 4
+KIND_SYNC = 5
 SOURCE_FLOAT = 0
 SOURCE_DOUBLE = 1
 SOURCE_UNKNOWN = 0xFFFF
@@ -98,7 +100,7 @@ def cfg_bytes(ctrl_cfg: dict[str, Any] | None) -> bytes:
 
 def _struct_bytes(cdata: Any) -> bytes:
     """Raw bytes of a cffi struct pointer (any cffi module)."""
-    import cffi
+    import cffi  # type: ignore[import-untyped,unused-ignore]
 
     ffi = cffi.FFI()
     return bytes(ffi.buffer(cdata, ffi.sizeof(ffi.typeof(cdata).item)))
@@ -112,12 +114,13 @@ class Recording:
     source: int
     cfg: bytes
     records: np.ndarray
+    states: np.ndarray | None = None  # one row of state words per SYNC record, in order
 
     @property
     def steps(self) -> np.ndarray:
-        """The STEP and PROBE records, in order."""
+        """The STEP, PROBE and SYNC records, in order."""
         k = self.records["kind"]
-        return self.records[(k == KIND_STEP) | (k == KIND_PROBE)]
+        return self.records[(k == KIND_STEP) | (k == KIND_PROBE) | (k == KIND_SYNC)]
 
 
 class Recorder:
@@ -140,7 +143,6 @@ class Recorder:
         self._source = {"float": SOURCE_FLOAT, "double": SOURCE_DOUBLE, None: None}[source]
         self._pending: list[tuple[int, bytes, bytes | None, int]] = []
         self._layouts: dict[str, Any] = {}
-        self._rows: list[np.ndarray] = []
         self._closed = False
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "wb")  # noqa: SIM115 (closed in close())
@@ -196,7 +198,7 @@ class Recorder:
             if src is None:
                 src = self._layouts.get("source", SOURCE_UNKNOWN)
             self._fh.seek(0)
-            self._fh.write(HEADER.pack(MAGIC, VERSION, self.n_thr, 4, src, len(self._cfg), self.dtype.itemsize))
+            self._fh.write(HEADER.pack(MAGIC, VERSION, self.n_thr, 4, src, len(self._cfg), self.dtype.itemsize, 0))
         finally:
             self._fh.close()
             self._closed = True
@@ -216,7 +218,7 @@ class Recorder:
     def _remember_layout(self, which: str, cdata: Any) -> None:
         if which in self._layouts:
             return
-        import cffi
+        import cffi  # type: ignore[import-untyped,unused-ignore]
 
         ffi = cffi.FFI()
         ctype = ffi.typeof(cdata)
@@ -281,30 +283,61 @@ def read(path: Path | str) -> Recording:
     data = Path(path).read_bytes()
     if len(data) < HEADER.size:
         raise RecordingError(f"{path}: shorter than a header")
-    magic, version, n_thr, real_bytes, source, cfg_len, rec_bytes = HEADER.unpack_from(data)
+    magic, version, n_thr, real_bytes, source, cfg_len, rec_bytes, state_words = HEADER.unpack_from(data)
     if magic != MAGIC or version != VERSION or real_bytes != 4:
         raise RecordingError(f"{path}: not a version-{VERSION} float32 recording")
     dt = record_dtype(n_thr)
     if rec_bytes != dt.itemsize:
         raise RecordingError(f"{path}: record size {rec_bytes}, expected {dt.itemsize}")
     body = data[HEADER.size + cfg_len:]
-    if len(body) % rec_bytes:
-        raise RecordingError(f"{path}: truncated record at the end")
-    records = np.frombuffer(body, dtype=dt).copy()
-    return Recording(n_thr=n_thr, source=source, cfg=data[HEADER.size:HEADER.size + cfg_len], records=records)
+    cfg = data[HEADER.size:HEADER.size + cfg_len]
+    if state_words == 0:
+        if len(body) % rec_bytes:
+            raise RecordingError(f"{path}: truncated record at the end")
+        return Recording(n_thr=n_thr, source=source, cfg=cfg, records=np.frombuffer(body, dtype=dt).copy())
+    rows, states, pos = [], [], 0
+    while pos < len(body):
+        if pos + rec_bytes > len(body):
+            raise RecordingError(f"{path}: truncated record at the end")
+        row = np.frombuffer(body, dtype=dt, count=1, offset=pos)
+        rows.append(row)
+        pos += rec_bytes
+        if int(row["kind"][0]) == KIND_SYNC:
+            if pos + 4 * state_words > len(body):
+                raise RecordingError(f"{path}: truncated state words at the end")
+            states.append(np.frombuffer(body, dtype="<u4", count=state_words, offset=pos))
+            pos += 4 * state_words
+    st = np.array(states, dtype="<u4").reshape(-1, state_words)
+    return Recording(n_thr=n_thr, source=source, cfg=cfg, records=np.concatenate(rows) if rows else
+                     np.zeros(0, dtype=dt), states=st)
 
 
-def write(path: Path | str, n_thr: int, records: np.ndarray, cfg: bytes = b"", source: int = SOURCE_UNKNOWN) -> None:
-    """Write a whole recording from records in record_dtype(n_thr) form."""
+def write(path: Path | str, n_thr: int, records: np.ndarray, cfg: bytes = b"", source: int = SOURCE_UNKNOWN,
+          states: np.ndarray | None = None) -> None:
+    """Write a whole recording from records in record_dtype(n_thr) form; ``states`` (one row of u32 state words
+    per SYNC record, in order) follow their SYNC records."""
     dt = record_dtype(n_thr)
     if records.dtype != dt:
         raise RecordingError("records do not have record_dtype(n_thr)")
+    sync = np.flatnonzero(records["kind"] == KIND_SYNC)
+    n_words = 0 if states is None else int(states.shape[1])
+    if len(sync) != (0 if states is None else len(states)):
+        raise RecordingError("one row of state words is needed per SYNC record")
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     with open(p, "wb") as fh:
-        fh.write(HEADER.pack(MAGIC, VERSION, n_thr, 4, source, len(cfg), dt.itemsize))
+        fh.write(HEADER.pack(MAGIC, VERSION, n_thr, 4, source, len(cfg), dt.itemsize, n_words))
         fh.write(cfg)
-        fh.write(np.ascontiguousarray(records).tobytes())
+        if states is None:
+            fh.write(np.ascontiguousarray(records).tobytes())
+            return
+        st = np.ascontiguousarray(states, dtype="<u4")
+        start = 0
+        for j, i in enumerate(sync):
+            fh.write(np.ascontiguousarray(records[start:i + 1]).tobytes())
+            fh.write(st[j].tobytes())
+            start = i + 1
+        fh.write(np.ascontiguousarray(records[start:]).tobytes())
 
 
 def new_records(n: int, n_thr: int, kind: int = KIND_STEP) -> np.ndarray:
@@ -329,9 +362,3 @@ def fill_cffi_in(rec: np.void, ffi_in: Any, n_thr: int) -> None:
         ffi_in.alpha_fb_rad[i] = float(rec["alpha_fb_rad"][i]) if i < n_thr else 0.0
     ffi_in.avail_mask = int(rec["avail_mask"])
 
-
-def isclose_f32(a: float, b: float, rtol: float, atol: float) -> bool:
-    """|a - b| <= atol + rtol |b|, with NaN equal to NaN (both rejected the same way)."""
-    if math.isnan(a) or math.isnan(b):
-        return math.isnan(a) and math.isnan(b)
-    return abs(a - b) <= atol + rtol * abs(b)

@@ -8,7 +8,6 @@ evidence (a figure, a number in the same report, or docs/deviations.md).
 from __future__ import annotations
 
 import json
-import math
 import platform
 import time
 from pathlib import Path
@@ -37,11 +36,15 @@ PAPER_SETTLE: dict[str, tuple[str, str]] = {
 }
 
 
+#: holdfast's fix of the Case 2 ADS scheme (D-SIL-7), run beside the paper's version
+FIX = "case2-ftc-ado-ads-clamp"
+
+
 def _f(x: float | None, nd: int = 3) -> str:
     return metrics.fmt(x, nd)
 
 
-def step_convergence(name: str = "case2-ftc-ado-ads", rates: tuple[float, ...] = (10.0, 20.0, 50.0, 100.0),
+def step_convergence(name: str = "case2-ftc-ado", rates: tuple[float, ...] = (10.0, 20.0, 50.0, 100.0),
                      ref_rate: float = 400.0, duration: float = 200.0, n_jobs: int = 0) -> list[dict[str, Any]]:
     """Closed-loop step-size study: max pose difference of each physics rate against ref_rate."""
     jobs = [(name, {"physics_hz": hz, "duration_s": duration}) for hz in (*rates, ref_rate)]
@@ -127,7 +130,7 @@ def claims(runs: dict[str, Result], mets: dict[str, dict[str, Any]]) -> list[tup
     out.append(("4.1 case 1: the ADO's L_hat is highly consistent with |d_hat| (Fig. 12, 13)",
                 "reproduced" if np.all(rel < 0.2) else "not reproduced",
                 "mean |L_hat - |d_hat|| / mean |d_hat| after 50 s: " + ", ".join(f"{x:.2f}" for x in rel)))
-    c0, c1 = runs["case2-ftc-ado"], runs["case2-ftc-ado-ads"]
+    c1 = runs["case2-ftc-ado-ads"]
     m0, m1 = mets["case2-ftc-ado"], mets["case2-ftc-ado-ads"]
     st0 = m0["settle_time_s"]
     out.append(("4.2 case 1: FTC with ADO reaches the steady state in about 100 s (Fig. 15)",
@@ -207,8 +210,9 @@ def write_report(outdir: Path, n_jobs: int = 0, with_convergence: bool = True) -
     """Run all paper scenarios, write figures, metrics and report.md into outdir."""
     t0 = time.perf_counter()
     outdir.mkdir(parents=True, exist_ok=True)
-    res = runner.run_many([(n, {}) for n in PAPER_SCENARIOS], n_jobs=n_jobs, desc="paper experiments")
-    runs = dict(zip(PAPER_SCENARIOS, res, strict=True))
+    names = [*PAPER_SCENARIOS, FIX]
+    res = runner.run_many([(n, {}) for n in names], n_jobs=n_jobs, desc="paper experiments")
+    runs = dict(zip(names, res, strict=True))
     mets = {}
     for n, r in runs.items():
         mets[n] = runner.save_run(r, outdir / "runs" / n)
@@ -276,16 +280,30 @@ def build_markdown(runs: dict[str, Result], mets: dict[str, dict[str, Any]], fig
     L.append("| claim | verdict | evidence |")
     L.append("|---|---|---|")
     for c, v, e in cl:
+        c, e = c.replace("|", "\\|"), e.replace("|", "\\|").replace("never s", "never")
         L.append(f"| {c} | **{v}** | {e} |")
     L.append("")
+    if FIX in mets:
+        L += fix_md(runs, mets)
+    sweep_md = outdir.parent / "sweep" / "sweep.md"
+    if sweep_md.exists():
+        txt = sweep_md.read_text()
+        L.append("## Sensitivity sweep (from `make sweep`)\n")
+        L.append("Summary of the last `holdfast-sil sweep` run (full table: `" + str(sweep_md.relative_to(
+            outdir.parent)) + "`).\n")
+        L.append(txt.split("## Summary per scheme", 1)[-1].strip() + "\n")
     L.append("## Discussion of the differences\n")
-    L += discussion(runs, mets)
+    L += discussion(runs, mets, outdir.parent / "sweep" / "sweep.json")
     L.append("")
     if conv:
         L.append("## Step-size convergence (closed loop)\n")
-        L.append("`case2-ftc-ado-ads`, first 200 s, control at 10 Hz, physics rate varied; difference of the pose "
-                 "against a 400 Hz reference run. The thruster forces are held over each physics step, so the "
-                 "error falls at first order in h; at 50 Hz it is far below the 0.1 m / 0.1 deg settle band.\n")
+        r50 = next((r for r in conv if r["physics_hz"] == 50.0), conv[-1])
+        L.append("`case2-ftc-ado`, first 200 s, control at 10 Hz, physics rate varied; difference of the pose "
+                 "against a 400 Hz reference run of the same closed loop. The thruster forces are held over each "
+                 "physics step, so the error falls at first order in h. At the 50 Hz used by every scenario the "
+                 f"largest difference is {max(r50['max_dx_m'], r50['max_dy_m']):.2g} m and "
+                 f"{r50['max_dpsi_deg']:.2g} deg, against the 0.1 m / 0.1 deg settle band; the open-loop hull "
+                 "integrator alone converges at fourth order (tests/python/test_sil_vessel.py).\n")
         L.append("| physics (Hz) | h (s) | max abs(dx) (m) | max abs(dy) (m) | max abs(dpsi) (deg) | IAE x, y, psi | "
                  "wall (s) |")
         L.append("|---:|---:|---:|---:|---:|---|---:|")
@@ -306,45 +324,133 @@ def build_markdown(runs: dict[str, Result], mets: dict[str, dict[str, Any]], fig
     return "\n".join(L) + "\n"
 
 
-def discussion(runs: dict[str, Result], mets: dict[str, dict[str, Any]]) -> list[str]:
+def fix_md(runs: dict[str, Result], mets: dict[str, dict[str, Any]]) -> list[str]:
+    L = ["## Fix variant: ADS with the command limited to the thrusters' reach (D-SIL-7)\n",
+         "Why the paper's ADS scheme fails here: under saturation the law's term -M K_chi atan(chi) (eq. 34) "
+         "cancels the leak -K_chi atan(chi) of eq. (29), so chi integrates the mismatch with no decay; the "
+         "larger chi, the larger the unreachable command, and the loop settles into a limit cycle (Figures 20, "
+         "26). `case2-ftc-ado-ads-clamp` limits tau_c per axis to what the four thrusters can reach "
+         "(law.tau_max = 260 kN, 260 kN, 6.27 MN m), so that beyond the reach the leak acts again. "
+         "Everything else is the paper's scheme.\n",
+         "| scheme | settle (s) | IAE x, y, psi | ITSE x, y, psi | CI (kN^2 s) | steady max abs(e) | max abs(chi) | "
+         "mean abs(tau_c - tau_T) (kN, kN, kN m) |", "|---|---:|---|---|---|---|---|---|"]
+    for n in ("case2-ftc-ado", "case2-ftc-ado-ads", FIX):
+        m = mets[n]
+        chi = np.abs(runs[n].out["chi"]).max(axis=0)
+        L.append(f"| {n} | {_f(m['settle_time_s'], 4)} | " + ", ".join(f"{x:.4g}" for x in m["iae"]) + " | "
+                 + ", ".join(f"{x:.4g}" for x in m["itse"]) + " | "
+                 + ", ".join(f"{x:.3g}" for x in m["control_index"]) + " | "
+                 + ", ".join(f"{x:.3g}" for x in m["steady_max_abs_err"]) + " | "
+                 + ", ".join(f"{x:.3g}" for x in chi) + " | "
+                 + ", ".join(f"{x / 1e3:.3g}" for x in m["alloc_residual_mean"]) + " |")
+    L.append("")
+    return L
+
+
+def sweep_fix_text(path: Path = Path("build/sweep/sweep.json")) -> str:
+    """One sentence comparing the fix with the paper's ADS per azimuth rate, from the last sweep (if any)."""
+    if not path.exists():
+        return " (Run `make sweep` for the comparison over thruster rates.)"
+    rows = json.loads(path.read_text())
+    key = ("dalpha_deg_s", "df_kN_s", "alpha0_deg")
+    paper = {tuple(r[k] for k in key): r for r in rows if r["scheme"] == "case2-ftc-ado-ads"}
+    fix = {tuple(r[k] for k in key): r for r in rows if r["scheme"] == FIX}
+    parts = []
+    for az in sorted({k[0] for k in fix}):
+        ks = [k for k in fix if k[0] == az and k in paper]
+        err_p = [max(paper[k]["steady_max_abs_err"][:2]) for k in ks]
+        err_f = [max(fix[k]["steady_max_abs_err"][:2]) for k in ks]
+        better = sum(f < 0.8 * q for f, q in zip(err_f, err_p, strict=True))
+        worse = sum(f > 1.25 * q for f, q in zip(err_f, err_p, strict=True))
+        parts.append(f"{az:g} deg/s: better in {better}, worse in {worse} of {len(ks)}")
+    return (" Over the sweep (steady-state position error, fix against the paper's ADS, a change of more than "
+            "20 % counted): " + "; ".join(parts) + ". The fix is partial: it cures the windup, not the slow "
+            "thrusters (point 5).")
+
+
+def transient_bound(M_diag: np.ndarray, dist: np.ndarray, T_s: float, horizon_s: float = 500.0) -> np.ndarray:
+    """Lower bound of int tau^2 dt (kN^2 s) to move 10 m, 10 m, 10 deg in T_s (bang-bang, |a| = 4 d / T^2)
+    and then hold the mean load dist (N) to the horizon."""
+    d = np.array([10.0, 10.0, np.radians(10.0)])
+    acc = 4.0 * d / T_s ** 2
+    return ((M_diag * acc / 1e3) ** 2 * T_s + (dist / 1e3) ** 2 * (horizon_s - T_s))
+
+
+def discussion(runs: dict[str, Result], mets: dict[str, dict[str, Any]],
+               sweep_json: Path = Path("build/sweep/sweep.json")) -> list[str]:
     """Plain-language explanation of every difference from the paper, with the numbers of this run."""
     D: list[str] = []
     m0, m1 = mets["case2-ftc-ado"], mets["case2-ftc-ado-ads"]
     a = mets["sec41-sftc"]
-    D.append("**The environment is not the paper's.** The wind and current coefficients (Figures 5, 6) and the "
-             "AQWA drift transfer functions (Figure 7) exist only as plots, and the paper gives no directions. "
-             "holdfast's stand-ins (D-SIL-1..5) put the mean loads of sea state 2 at about "
-             + ", ".join(f"{x / 1e3:.0f}" for x in np.mean(runs['case2-ftc-ado'].d, axis=0))
-             + " kN, kN, kN m (surge, sway, yaw), with slowly varying wave drift whose peaks reach several "
-             "times the mean. Any index that integrates the command (the control index) or the error after the "
-             "transient depends directly on these loads, so only the order of magnitude can be compared.")
+    c2 = runs["case2-ftc-ado"]
+    dmean = np.mean(c2.d[c2.t >= 100], axis=0)
+    D.append("**1. The environment is not the paper's.** The wind and current coefficients (Figures 5, 6) and "
+             "the AQWA drift transfer functions (Figure 7) exist only as plots, and the paper gives no "
+             "directions. holdfast's stand-ins (D-SIL-1..3) and directions (D-SIL-5, chosen so that sea state 1 "
+             "agrees with what the paper says of Figure 11) put the mean loads of sea state 2 at "
+             + ", ".join(f"{x / 1e3:.0f}" for x in dmean) + " kN, kN, kN m (surge, sway, yaw); the slowly "
+             "varying wave drift (Newman) peaks at several times its mean in wave groups. Those peaks, not the "
+             "controller's transient, decide the settle times of the sea-state-2 runs: the 0.1 m band is left "
+             "whenever a large wave group arrives (Figures 15, 18), so a settle time near the end of the run "
+             "means 'held within centimetres, except during the largest wave groups'.")
     D.append("")
-    D.append("**The transient is mostly set by the gains, which are the paper's.** Without disturbance "
-             f"(`sec41-sftc`) the errors integrate to IAE = {a['iae'][0]:.0f} m s, {a['iae'][1]:.0f} m s, "
-             f"{a['iae'][2]:.0f} deg s: the virtual law (27) with K1 = diag(0.055, 0.045, 0.035) decays with time "
-             "constants of 18-29 s, so a 10 m / 10 deg initial error alone integrates to about 180 m s and "
-             "290 deg s before the finite-time terms speed it up. The paper's Table 3 values for the harder "
-             "Case 2 (100-167) are below even this disturbance-free figure, which a linear decay from 10 m with "
-             "these gains cannot produce; the paper's indices were most likely computed over a different "
-             "window, signal or unit (not stated), so the comparison is one of order and ranking.")
+    D.append("**2. The transient is set by the paper's gains, and it is longer than Table 3 allows.** Without "
+             f"disturbance (`sec41-sftc`) the errors integrate to IAE = {a['iae'][0]:.0f} m s, "
+             f"{a['iae'][1]:.0f} m s, {a['iae'][2]:.0f} deg s: the virtual law (27) with K1 = diag(0.055, "
+             "0.045, 0.035) gives time constants of 18-29 s, and a 10 m / 10 deg initial error integrates to "
+             "about that before the finite-time terms help. The paper's Table 3 values for the harder Case 2 "
+             "(100-167) are below this disturbance-free figure, so they cannot come from the same transient with "
+             "these gains; the window, the signal or the unit of the paper's indices must differ (not stated). "
+             "holdfast's IAE and ITSE are therefore compared in order of magnitude and ranking only.")
+    D.append("")
+    st = 50.0
+    bound = transient_bound(np.diag(np.asarray(c2.scenario.ctrl_cfg["model"]["M"], dtype=float)), dmean, st)
+    D.append("**3. The control index.** Read as int tau_c^2 dt in kN (D-SIL-6), a lower bound follows from "
+             "physics alone: moving 10 m, 10 m and 10 deg in 50 s with the paper's M (bang-bang, the least "
+             "squared force) and then holding the mean load needs at least "
+             + ", ".join(f"{x:.2g}" for x in bound) + " kN^2 s (kN^2 m^2 s for yaw). The paper's yaw values "
+             "(8e5 and 6.1e5) sit at that bound and its sway value with ADS (2.15e4) below it, while the "
+             "finite-time law with the paper's gains starts with tau_c3 of about 1 MN m (Figure 16: the "
+             "eps2 sgn^r2 and lambda sgn^rho terms of eq. 34 at full initial error). holdfast's "
+             f"{m0['control_index'][2]:.2g} for yaw is that transient; the difference is not a bug in the "
+             "harness but a quantity the printed gains and M cannot produce.")
     D.append("")
     better = [m1[k][i] < m0[k][i] for k in ("iae", "itse", "control_index") for i in range(3)]
-    D.append(f"**Ranking with and without ADS.** {sum(better)} of the 9 Table 3 indices are lower with the ADS "
-             f"here (paper: 9 of 9). Settle time with ADS {_f(m1['settle_time_s'])} s vs without "
-             f"{_f(m0['settle_time_s'])} s (paper: about 100 s without, shorter with). Where the ADS does worse, "
-             "the cause is visible in Figures 20 and 26: eq. (29) integrates the mismatch tau_T - tau_c, and with "
-             "rate-limited azimuths the mismatch is large and long (the thrusters must first turn), so chi grows "
-             "to where K_chi atan(chi) balances M^-1 (tau_T - tau_c); the law then asks for still more "
-             "(e_v_tilde = e_v - chi), which the thrusters cannot give either. The paper's allocator and thruster "
-             "rates are not stated; the sweep (`make sweep`) shows how strongly this depends on them.")
+    D.append(f"**4. The ADS scheme (Case 2).** {sum(better)} of the 9 Table 3 indices are lower with the ADS "
+             "here (paper: 9 of 9). Mechanism (Figures 20, 26): while the thrusters turn, tau_T falls short of "
+             "tau_c; eq. (29) integrates the shortfall, and the law's term -M K_chi atan(chi) of eq. (34) cancels "
+             "the leak -K_chi atan(chi) of eq. (29) exactly, so chi becomes a pure integrator of the mismatch. "
+             "A larger chi asks for a larger, equally unreachable tau_c, and the loop locks into a limit cycle "
+             "with tau_c several times the thrusters' reach. Its period, about 36 s, is one full turn of the "
+             "azimuths at their 10 deg/s limit: in Figure 21 all four thrusters rotate without stopping, chasing "
+             "a demanded force direction that turns as fast as they can. Whether this happens depends on how long "
+             "the thrusters take to deliver: the sweep shows the paper's ADS behaving well at 20-30 deg/s "
+             "azimuth rate and failing at 10 deg/s and below. The paper states neither its rates nor its "
+             "allocator; at fast enough thrusters its claim holds here too (the ADS then slightly lowers "
+             "IAE in surge). `case2-ftc-ado-ads-clamp` (D-SIL-7) limits tau_c to the thrusters' reach: in the "
+             "paper's configuration it removes the limit cycle (table above); where the paper's version works, "
+             "the limit never acts and the two are identical." + sweep_fix_text(sweep_json))
     D.append("")
-    D.append("**Section 4.1 (tau_T = tau_c).** With the command applied exactly, the loop is the paper's "
+    D.append("**5. Slow azimuths (5 deg/s) defeat every scheme.** At 5 deg/s no scheme settles, with or without "
+             "ADS or the fix: the allocator turns all four azimuths together at their rate limit and the force "
+             "they deliver lags the demanded direction by about a quarter turn, so the position error circles and "
+             "grows (heading errors up to 180 deg in the sweep table). This is a bandwidth mismatch between the "
+             "paper's gains and the actuators, outside what the ADS can compensate; it needs slower outer-loop "
+             "gains or an allocator that splits the azimuths. Left open (docs/sil.md).")
+    D.append("")
+    D.append("**6. Section 4.1 (tau_T = tau_c).** With the command applied exactly, the loop is the paper's "
              "idealisation and the differences come only from the discrete-time controller (Euler at 10 Hz) and "
-             "the regularisations documented in docs/deviations.md (D-LAW-1, D-LAW-2: phi_dot and Theta). The "
-             "NITSM baseline uses the corrected sign of k1 (D-NITSM-1): the printed sign is unstable.")
+             "the regularisations in docs/deviations.md (D-LAW-1, D-LAW-2). The NITSM baseline uses the "
+             "corrected sign of k1 (D-NITSM-1): the printed sign is unstable. Both settle in about 50-60 s; NITSM "
+             "is ahead in the first 30 s and SFTC after, as the paper says. NITSM's commands are larger in surge "
+             "and sway but not in yaw, so 'much smaller' holds only partly.")
     D.append("")
-    D.append("**Observers.** SMDO and ADO estimates in Figures 11-13 follow the stand-in loads; the ADO's bound "
-             "L_hat tracks |d_hat| because eq. (16) with K0 = 1.5 settles within a second to M |s_do| / K0. "
-             "The SMDO's fixed bounds L_d = (13 kN, 2 kN, 10 kN m) are compared with the stand-in loads in the "
-             "claims table: whether l_1, l_2 exceed the true loads depends on the directions chosen.")
+    s = mets["case1-sftc-smdo"]
+    D.append("**7. Observers (sea state 1).** The SMDO estimate is stuck at its bound where the load exceeds it "
+             "(yaw, Figure 11) and switches between +-l where it does not (surge), which is the chattering the "
+             "paper describes; the ADO's L_hat tracks |d_hat| (Figure 13). The paper's 0.09 deg heading error "
+             f"with SMDO is not reproduced (holdfast: {s['steady_max_abs_err'][2]:.3f} deg): the SMDO's sliding "
+             "variable s_do keeps growing while the load exceeds l_3, and since s_do enters the TSM surface "
+             "(eq. 32) the law's reaching term acts on it like an integral action and removes most of the "
+             "residual. How much is left depends on how far d_3 exceeds l_3, which the paper does not give.")
     return D

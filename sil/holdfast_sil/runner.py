@@ -35,7 +35,7 @@ def run_many(jobs: Sequence[Job], n_jobs: int = 0, variant: str = "double", prog
     full = [(n, o, variant) for n, o in jobs]
     bar = None
     if progress:
-        from tqdm import tqdm
+        from tqdm import tqdm  # type: ignore[import-untyped,unused-ignore]
         bar = tqdm(total=len(full), desc=desc, unit="run")
     out: list[sim.Result] = []
     if n_jobs == 1 or len(full) == 1:
@@ -60,8 +60,8 @@ def save_run(res: sim.Result, outdir: Path) -> dict[str, Any]:
     outdir.mkdir(parents=True, exist_ok=True)
     m = metrics.from_result(res)
     (outdir / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
-    arrays = {"t": res.t, "eta": res.eta, "nu": res.nu, "d": res.d, "tau_hull": res.tau_hull, "f_act": res.f_act,
-              "alpha_act": res.alpha_act, "status": res.status}
+    arrays: dict[str, Any] = {"t": res.t, "eta": res.eta, "nu": res.nu, "d": res.d, "tau_hull": res.tau_hull,
+                              "f_act": res.f_act, "alpha_act": res.alpha_act, "status": res.status}
     arrays.update({f"out_{k}": v for k, v in res.out.items()})
-    np.savez_compressed(outdir / "timeseries.npz", **arrays)
+    np.savez_compressed(outdir / "timeseries.npz", allow_pickle=False, **arrays)
     return m

@@ -135,7 +135,7 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Any) -> 
 
     bar = None
     if progress:
-        from tqdm import tqdm
+        from tqdm import tqdm  # type: ignore[import-untyped,unused-ignore]
         bar = tqdm(total=n_steps, desc=scn.name, unit="step", leave=False, mininterval=0.5)
     # bumpless engage (what the node does when DP is switched on): xi = nu (= 0 = the paper's xi(0)), chi = 0,
     # previous command = thruster feedback (matters only when the thrusters start turned or running)
@@ -192,7 +192,7 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Any) -> 
 
     dto = struct_dtype(ffi, "dp_ctrl_out_t")
     outs = np.frombuffer(bytes(buf_out), dtype=dto)
-    out = {name: np.array(outs[name], dtype=float) for name in dto.names}
+    out = {name: np.array(outs[name], dtype=float) for name in (dto.names or ())}
     for name in ("f_cmd_N", "alpha_cmd_rad"):
         out[name] = out[name][:, :n_thr]
     counters = link.counters() if hasattr(link, "counters") else {}

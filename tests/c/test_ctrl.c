@@ -216,7 +216,9 @@ static void test_sec41_sftc_converges(void **state)
     assert_true(max_tau < 5.0e5);
 }
 
-/* Section 4.2-like: FTC + ADO + ADS with allocation, ideal thrusters, a constant disturbance the thrusters can hold. */
+/* Section 4.2-like: FTC + ADO with allocation, ideal thrusters, a constant disturbance the thrusters can hold.
+ * (The ADS with the paper's K_chi limit-cycles on this plant: the SIL report and docs/deviations.md D-ADS show why;
+ * here the allocator's limits and the failed-thruster path are what is under test.) */
 static void test_alloc_closed_loop_limits_and_failed_thruster(void **state)
 {
     (void)state;
@@ -230,6 +232,7 @@ static void test_alloc_closed_loop_limits_and_failed_thruster(void **state)
     dp_real_t a_prev[DP_N_THR_MAX] = {0};
 
     dp_ctrl_default_cfg(&cfg);
+    cfg.ads.enable = 0;
     assert_int_equal(dp_ctrl_init(&ctrl, &cfg), DP_OK);
     paper_setpoint(&in, &p);
     const dp_alloc_cfg_t *a = &cfg.alloc;

@@ -6,9 +6,10 @@ convergence its cost must be within the stated tolerance of the reference:
 
 * double build: relative 1e-6 (the brief's requirement; observed gaps are ~1e-13);
 * float build: relative 1e-5, the QP being built and solved in float32. The reference solves that same float32
-  QP in double, so the gap measures only the float solve. The solver's KKT tolerance is 1000 eps times the
-  round-off scale of each gradient entry (D-ALLOC-5); a multiplier that small changes the cost by
-  lambda^2 / (2 H_ii), orders of magnitude below 1e-5 (observed gaps ~1e-8).
+  QP in double, so the gap measures only the float solve. The solver accepts a multiplier down to -n eps times
+  the round-off scale of its gradient entry (D-ALLOC-5); a multiplier that small changes the cost by
+  lambda^2 / (2 H_ii), far below 1e-5 (observed: 1e-9 over 20 000 cases, tools/alloc_bench.py). With a KKT
+  tolerance of 1000 eps instead, 1 case in 20 000 stopped 1e-3 above the optimum: this test is what caught it.
 
 A small absolute floor covers cases whose optimal cost is ~0 (zero demand at zero thrust).
 """
@@ -71,8 +72,8 @@ def check_against(core: ModuleType, n_cases: int, seed: int, solver: str) -> dic
 
 
 def test_double_vs_daqp_thousands(core_d: ModuleType) -> None:
-    r = check_against(core_d, 4000, seed=11, solver="daqp")
-    print(f"\ndouble vs daqp, 4000 cases: {r}")
+    r = check_against(core_d, 5000, seed=11, solver="daqp")
+    print(f"\ndouble vs daqp, 5000 cases: {r}")
 
 
 def test_double_vs_quadprog(core_d: ModuleType) -> None:
@@ -81,8 +82,8 @@ def test_double_vs_quadprog(core_d: ModuleType) -> None:
 
 
 def test_float_vs_daqp(core_f: ModuleType) -> None:
-    r = check_against(core_f, 2000, seed=13, solver="daqp")
-    print(f"\nfloat vs daqp, 2000 cases: {r}")
+    r = check_against(core_f, 5000, seed=13, solver="daqp")
+    print(f"\nfloat vs daqp, 5000 cases: {r}")
 
 
 @pytest.mark.parametrize("n_thr", range(1, 9))

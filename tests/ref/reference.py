@@ -444,6 +444,7 @@ def gen_law(seed: int = 7) -> str:
         tries = 0
         while made < 12:
             tries += 1
+            assert tries < 10000, (kind, pm, tm, sg)
             edge = made % 4  # 0: random; 1: e_eta = 0 on some axes; 2: tiny e_eta; 3: near-zero s_v (not PRINTED)
             inp = {
                 "eta": rng.uniform(-30, 30, 3) * [1, 1, 0] + [0, 0, rng.uniform(-math.pi, math.pi)],
@@ -471,7 +472,7 @@ def gen_law(seed: int = 7) -> str:
             }
             dt = float(f32(0.1))
             inp["dt"] = dt
-            if edge == 3 and kind != "NITSM":
+            if edge == 3 and kind != "NITSM" and tm != "PRINTED":
                 # choose s_do so that s_v lands inside the Theta floor on one axis
                 base = law_compute(g, st, kind, pm, tm, inp)
                 axis = rng.integers(0, 3)
@@ -503,7 +504,6 @@ def gen_law(seed: int = 7) -> str:
             f.row(row)
             made += 1
             n_rows += 1
-            assert tries < 10000
     return f.text()
 
 

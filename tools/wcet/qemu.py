@@ -44,7 +44,7 @@ class Counter:
     def count(self, ticks: int) -> int:
         """Instructions (icount) or cycles (DWT) of one measured call, the measurement overhead removed."""
         if self.kind == COUNTER_ICOUNT:
-            return int(round((ticks - self.empty) / self.ticks_per_unit)) + 1
+            return round((ticks - self.empty) / self.ticks_per_unit) + 1
         return int(ticks - self.empty)
 
     @property

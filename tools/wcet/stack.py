@@ -47,7 +47,7 @@ def parse_ci(files: list[Path]) -> dict[str, Func]:
         for line in f.read_text().splitlines():
             m = NODE_RE.match(line)
             if m:
-                title, label, rest = m.groups()
+                title, label, _ = m.groups()
                 bm = BYTES_RE.search(label)
                 if bm:  # a definition in this unit
                     funcs[title] = Func(title, int(bm.group(1)), bm.group(2), "ci")

@@ -9,7 +9,8 @@
  * IN is a recording (sil/holdfast_sil/record.py documents the format): a header, optionally the raw float32
  * dp_ctrl_cfg_t (tools/wcet checks that its layout is the same on host and target), then fixed-size records
  * of kind INIT (dp_ctrl_init with the header's configuration), RESET (dp_ctrl_reset with the record's inputs),
- * STEP (dp_ctrl_step) or PROBE (a STEP followed by the allocator bound probe). OUT is the replay file that
+ * STEP (dp_ctrl_step), PROBE (a STEP followed by the allocator bound probe) or SYNC (the host's controller state
+ * words follow the record and are loaded before the step: the conformance check steps from the host's state). OUT is the replay file that
  * tools/wcet/replay.py reads (format below, all little-endian 32-bit words).
  *
  * Per STEP the real step runs once on the real state, measured around the call with the stack painted below
@@ -20,7 +21,8 @@
  * of each additional iteration, which bounds the allocator by construction (docs/wcet.md).
  *
  * Exit status: 0 success; 2 command line; 3 input file; 4 bad recording header; 5 configuration size
- * mismatch; 6 dp_ctrl_init refused the configuration; 7 truncated record; 8 output file; 9 unknown record.
+ * mismatch; 6 dp_ctrl_init refused the configuration; 7 truncated record; 8 output file; 9 unknown record;
+ * 10 state word count differs from this build's.
  */
 #include <string.h>
 
@@ -28,6 +30,7 @@
 #include "dp_cal.h"
 #include "dp_ctrl.h"
 #include "dp_math.h"
+#include "dp_replay_state.h"
 #include "dp_semihost.h"
 
 /* ---- file formats -------------------------------------------------------------------------------------------- */
@@ -38,7 +41,10 @@
 #define RPL_VERSION 1u
 #define REC_HDR_BYTES 32u
 
-enum { REC_STEP = 1, REC_RESET = 2, REC_INIT = 3, REC_PROBE = 4 };
+enum { REC_STEP = 1, REC_RESET = 2, REC_INIT = 3, REC_PROBE = 4, REC_SYNC = 5 };
+
+/** Most state words a SYNC record may carry. */
+#define STATE_WORDS_MAX 512u
 
 /** Phases measured by module calls (replay file order). */
 enum {
@@ -85,6 +91,7 @@ static uint8_t g_obuf[8192];
 static uint32_t g_obuf_len;
 static int32_t g_ofd = -1;
 static char g_cmdline[256];
+static uint32_t g_state[STATE_WORDS_MAX];
 
 /* ---- small helpers ------------------------------------------------------------------------------------------- */
 
@@ -324,6 +331,7 @@ int main(void)
     char *argv[3];
     uint8_t hdr[REC_HDR_BYTES];
     uint32_t cfg_len;
+    uint32_t state_words;
     uint32_t rec_bytes;
     uint32_t n;
     int32_t ifd;
@@ -347,8 +355,12 @@ int main(void)
     n = rd_u16(&hdr[10]);
     cfg_len = rd_u32(&hdr[16]);
     rec_bytes = rd_u32(&hdr[20]);
+    state_words = rd_u32(&hdr[24]);
     if ((n < 1u) || (n > DP_N_THR_MAX) || (rec_bytes != 4u * REC_WORDS(n))) {
         fail(4, "recording: n_thr or record size out of range");
+    }
+    if ((state_words != 0u) && ((state_words != dp_replay_state_words) || (state_words > STATE_WORDS_MAX))) {
+        fail(10, "recording: state word count differs from this build's dp_ctrl_t");
     }
     if (cfg_len == 0u) {
         dp_ctrl_default_cfg(&g_cfg);
@@ -399,7 +411,7 @@ int main(void)
             have_init = 1;
         } else if (kind == (uint32_t)REC_RESET) {
             (void)dp_ctrl_reset(&g_ctrl, &g_in);
-        } else if ((kind == (uint32_t)REC_STEP) || (kind == (uint32_t)REC_PROBE)) {
+        } else if ((kind == (uint32_t)REC_STEP) || (kind == (uint32_t)REC_PROBE) || (kind == (uint32_t)REC_SYNC)) {
             uint32_t *w = g_rpl;
             dp_status_t st;
             uint32_t stack_bytes = 0u;
@@ -412,6 +424,12 @@ int main(void)
                     fail(6, "dp_ctrl_init refused the configuration");
                 }
                 have_init = 1;
+            }
+            if (kind == (uint32_t)REC_SYNC) {
+                if ((state_words == 0u) || (read_exact(ifd, g_state, 4u * state_words) != 1)) {
+                    fail(7, "truncated state words");
+                }
+                dp_replay_state_load(&g_ctrl, g_state);
             }
             g_before = g_ctrl;
             g_scratch = g_ctrl;

@@ -100,6 +100,19 @@ static void usage(FILE *f)
           "  --ready-file  create FILE once the sockets are open and the node is initialised\n", f);
 }
 
+static int takes_value(const char *opt)
+{
+    static const char *const valued[] = {"--can", "--mav-bind", "--mav-peer", "--datum", "--param", "--duration-s",
+                                         "--stats", "--ready-file"};
+    size_t k;
+    for (k = 0u; k < sizeof(valued) / sizeof(valued[0]); ++k) {
+        if (strcmp(opt, valued[k]) == 0) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
 static int parse_args(int argc, char **argv, holdfastd_opts_t *o)
 {
     int i;
@@ -115,6 +128,11 @@ static int parse_args(int argc, char **argv, holdfastd_opts_t *o)
         } else if (strcmp(a, "--quiet") == 0) {
             o->quiet = 1;
             continue;
+        }
+        if (!takes_value(a)) {
+            fprintf(stderr, "holdfastd: unknown option %s\n", a);
+            usage(stderr);
+            return -1;
         }
         if (v == NULL) {
             fprintf(stderr, "holdfastd: %s needs a value\n", a);

@@ -35,12 +35,13 @@ from __future__ import annotations
 import json
 import math
 import os
+import select
 import signal
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -124,6 +125,8 @@ class _World:
         self.nav_link = nav_link
         self.op = GroundStation(op_link, datum=datum)
         self.engage = engage
+        self.reengage = True
+        self.n_reengage = 0
         self.engaged = False
         self.t_engage_req = -1e9
         self.sp_sent: tuple[float, float, float] | None = None
@@ -153,15 +156,22 @@ class _World:
                 self.op.set_param(f.name, f.value)
                 self._param_writes_done.add(i)
 
-    def send_inputs(self, t: float, eta: Sequence[float], nu: Sequence[float], f_fb: Sequence[float],
-                    alpha_fb: Sequence[float]) -> int:
-        """Feedback frames and nav for the state at t; returns the number of feedback frames sent."""
+    def send_inputs(self, t: float, t_wire: float, eta: Sequence[float], nu: Sequence[float],
+                    f_fb: Sequence[float], alpha_fb: Sequence[float]) -> int:
+        """Feedback frames and nav for the state at world time t (stamped with the wire clock t_wire); returns
+        the number of feedback frames sent."""
         n = self.drives.send_feedback(f_fb, alpha_fb)
         if self.plan.active("nav_dropout", t):
             self.n_nav_suppressed += 1
         else:
-            self.nav_link.write(self.nav.encode(t, eta, nu))
+            self.nav_link.write(self.nav.encode(t_wire, eta, nu))
         return n
+
+    def ready(self, eta_d: Sequence[float]) -> bool:
+        """AUTO acknowledged and the setpoint on eta_d acknowledged."""
+        if not self.engaged or self.sp_sent is None:
+            return False
+        return max(abs(float(a) - b) for a, b in zip(eta_d, self.sp_sent, strict=True)) < 1e-6
 
     def operate(self, t: float, eta_d: Sequence[float]) -> None:
         """The operator: request AUTO once the node reports a thruster available (its CAN status frame), then
@@ -170,11 +180,23 @@ class _World:
         op.poll()
         if not self.engage:
             return
+        status = self.drives.node_status
+        if self.engaged and status is not None and int(status["MODE"]) != MODE_AUTO and self.reengage:
+            # the node dropped to STANDBY by itself (nav timeout, no thruster) and said so: the operator
+            # re-engages once nav and a thruster are back, as a DP operator acknowledging the alarm would
+            if float(status["NAV_AGE"]) < 0.25 and int(status["AVAIL_MASK"]) != 0:
+                self.engaged = False
+                self.sp_sent = None
+                self._sp_pending = None
+                op.acks = [a for a in op.acks if a[0] not in (mav2.MAV_CMD_DO_SET_MODE, mav2.MAV_CMD_DO_REPOSITION)]
+                self.t_engage_req = -1e9
+                self.n_reengage += 1
+            else:
+                return
         if not self.engaged:
             if op.ack_for(mav2.MAV_CMD_DO_SET_MODE) == mav2.MAV_RESULT_ACCEPTED:
                 self.engaged = True
             elif t - self.t_engage_req >= 0.5 - 1e-9:
-                status = self.drives.node_status
                 if status is not None and int(status["AVAIL_MASK"]) != 0:
                     op.acks = [a for a in op.acks if a[0] != mav2.MAV_CMD_DO_SET_MODE]
                     op.set_mode(MODE_AUTO)
@@ -209,6 +231,7 @@ class _World:
         out = {f"drive_{k}": v for k, v in self.drives.counters().items()}
         out.update(wire_dropped=self.wire.n_dropped, wire_corrupted=self.wire.n_corrupted,
                    nav_suppressed=self.n_nav_suppressed, mav_garbage_bytes=self.n_garbage_bytes,
+                   op_reengage=self.n_reengage, op_sp_refused=self.n_sp_refused,
                    gcs_bad_bytes=self.op.codec.n_bad, op_statustexts=len(self.op.statustexts))
         return out
 
@@ -239,7 +262,7 @@ class WireLink(ControllerLink):
                  channel: str | None = None, plan: WirePlan | None = None, datum: tuple[float, float] = DEFAULT_DATUM,
                  gcs: str | None = None, cmd_timeout_s: float = 0.5, engage: bool = True,
                  node_params: dict[str, float] | None = None, f_max_N: Sequence[float] | None = None,
-                 handshake_timeout_s: float = 5.0) -> None:
+                 handshake_timeout_s: float = 5.0, engage_timeout_s: float = 20.0) -> None:
         self.core = load_core(variant)
         self.node = NodeCore(ctrl_cfg, T0_US, variant, datum=datum, params=node_params)
         if self.node.n_thr != n_thr:
@@ -273,8 +296,12 @@ class WireLink(ControllerLink):
         self.ffi = self.core.ffi
         self.last_in = self.ffi.new("dp_ctrl_in_t *")
         self.last_out = self.ffi.new("dp_ctrl_out_t *")
-        self.k = 0
-        self.status_history: list[int] = []
+        self.k = 0          # world periods
+        self.k_node = 0     # node periods (engage runs the node before the world starts)
+        self.n_engage_periods = 0
+        self.engage_timeout_s = engage_timeout_s
+        #: called with the world time at the start of every period (a scripted ground station, a test)
+        self.on_period: Callable[[float], None] | None = None
         self._closed = False
 
     # -------------------------------------------------------------------------------------------------------
@@ -287,9 +314,6 @@ class WireLink(ControllerLink):
     @property
     def t_s(self) -> float:
         return self.k * self.dt_s
-
-    def _t_us(self) -> int:
-        return T0_US + round(self.k * self.dt_s * 1e6)
 
     def _recv_expected(self, bus: can.BusABC, want_ids: set[int], n_expected: int) -> list[can.Message]:
         """Drain bus; on a kernel bus wait (bounded) until n_expected frames with ids in want_ids arrived."""
@@ -308,10 +332,11 @@ class WireLink(ControllerLink):
                 n += 1
         return got
 
-    def exchange(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float],
-                 f_fb: Sequence[float], alpha_fb: Sequence[float], avail_mask: int) -> int:
-        t = self.t_s
-        t_us = self._t_us()
+    def _period(self, t: float, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float],
+                f_fb: Sequence[float], alpha_fb: Sequence[float], avail_mask: int) -> int:
+        """One node period at world time t (node clock: its own tick count, see engage)."""
+        t_us = T0_US + round(self.k_node * self.dt_s * 1e6)
+        t_wire = self.k_node * self.dt_s
         w = self.world
         node = self.node
         ci = self.last_in
@@ -322,8 +347,8 @@ class WireLink(ControllerLink):
         ci.avail_mask = avail_mask  # the world's truth, logged; the node derives its own from feedback
         # 1. world -> wire
         w.apply_faults(t)
-        w.operate(t, eta_d)
-        n_fb = w.send_inputs(t, eta, nu, f_fb, alpha_fb)
+        w.operate(t_wire, eta_d)
+        n_fb = w.send_inputs(t, t_wire, eta, nu, f_fb, alpha_fb)
         # 2. wire -> node, tick, node -> wire
         fb_ids = set(range(FB_ID0, FB_ID0 + self.n_thr))
         for m in self._recv_expected(self.node_bus, fb_ids, n_fb):
@@ -343,10 +368,32 @@ class WireLink(ControllerLink):
         # 3. wire -> drives -> commands
         cmd_ids = set(range(CMD_ID0, CMD_ID0 + self.n_thr)) | {NODE_STATUS_ID}
         for m in self._recv_expected(self.world_bus, cmd_ids, len(frames)):
-            w.drives.offer(m, t)
-        w.commands(t, alpha_fb, self.last_out, self.n_thr)
+            w.drives.offer(m, t_wire)
+        w.commands(t_wire, alpha_fb, self.last_out, self.n_thr)
         _copy_out(self.last_out, node.out, self.n_thr)
         w.op.poll()
+        self.k_node += 1
+        return st
+
+    def engage(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float], f_fb: Sequence[float],
+               alpha_fb: Sequence[float], avail_mask: int) -> int:
+        """Switch DP on over the wire before the run: the world holds its initial state (a ship waiting for DP)
+        while the node's clock runs, the drives answer, the nav flows and the operator requests AUTO and the
+        setpoint. Returns 0 once both are acknowledged; LinkError after engage_timeout_s of node time."""
+        n_max = int(round(self.engage_timeout_s / self.dt_s))
+        for _ in range(n_max):
+            self._period(0.0, eta, nu, eta_d, f_fb, alpha_fb, avail_mask)
+            if not self.world.engage or self.world.ready(eta_d):
+                self.n_engage_periods = self.k_node
+                return 0
+        raise LinkError(f"the node did not engage within {self.engage_timeout_s} s: mode {self.node.mode}, "
+                        f"alarms {self.node.alarms:#x}, acks {self.world.op.acks}, texts {self.world.op.statustexts}")
+
+    def exchange(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float],
+                 f_fb: Sequence[float], alpha_fb: Sequence[float], avail_mask: int) -> int:
+        if self.on_period is not None:
+            self.on_period(self.k * self.dt_s)
+        st = self._period(self.k * self.dt_s, eta, nu, eta_d, f_fb, alpha_fb, avail_mask)
         self.k += 1
         return st
 
@@ -369,8 +416,6 @@ class WireLink(ControllerLink):
         self._closed = True
         self._close_handles()
         self.node.close()
-        self.ffi.release(self.last_in)
-        self.ffi.release(self.last_out)
 
 
 # ------------------------------------------------------------------------------------------------------------------
@@ -391,7 +436,7 @@ class DaemonLink(ControllerLink):
                  plan: WirePlan | None = None, datum: tuple[float, float] = DEFAULT_DATUM, gcs: str | None = None,
                  cmd_timeout_s: float = 0.5, engage: bool = True, node_params: dict[str, float] | None = None,
                  f_max_N: Sequence[float] | None = None, start_timeout_s: float = 60.0,
-                 extra_args: Sequence[str] = ()) -> None:
+                 engage_timeout_s: float = 30.0, extra_args: Sequence[str] = ()) -> None:
         self.core = load_core(variant)
         self.n_thr = n_thr
         self.dt_s = float(ctrl_cfg["dt_s"])
@@ -440,10 +485,22 @@ class DaemonLink(ControllerLink):
         except Exception:
             self.close()
             raise
-        self.k = 0
+        self.k = 0          # world periods
+        self.k_wire = 0     # real-time periods (engage included)
+        self.n_engage_periods = 0
+        self.engage_timeout_s = engage_timeout_s
+        self.on_period: Callable[[float], None] | None = None
         self.t0: float | None = None
         self.late = 0
         self.max_late_s = 0.0
+
+    def attach_gcs(self, sysid: int = 254) -> GroundStation:
+        """A ground station on its own UDP socket talking to the daemon (it announces itself with a heartbeat)."""
+        link = UdpLink(("127.0.0.1", 0), peers=[("127.0.0.1", self.node_port)])
+        self._handles.append(link)
+        gcs = GroundStation(link, sysid=sysid, datum=self.world.nav.datum)
+        gcs.send_heartbeat()
+        return gcs
 
     def _wait_started(self, timeout_s: float) -> None:
         """Handshake: the daemon is up once its node status frame is on the bus and its HEARTBEAT on UDP."""
@@ -470,12 +527,13 @@ class DaemonLink(ControllerLink):
     def t_s(self) -> float:
         return self.k * self.dt_s
 
-    def exchange(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float],
-                 f_fb: Sequence[float], alpha_fb: Sequence[float], avail_mask: int) -> int:
+    def _period(self, t: float, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float],
+                f_fb: Sequence[float], alpha_fb: Sequence[float], avail_mask: int) -> None:
+        """One period at world time t; returns at the period's absolute deadline t0 + (k_wire + 1) dt."""
         now = time.monotonic()
         if self.t0 is None:
             self.t0 = now
-        t = self.t_s
+        t_wire = self.k_wire * self.dt_s
         w = self.world
         ci = self.last_in
         for i in range(3):
@@ -483,28 +541,52 @@ class DaemonLink(ControllerLink):
         for i in range(self.n_thr):
             ci.f_fb_N[i], ci.alpha_fb_rad[i] = f_fb[i], alpha_fb[i]
         ci.avail_mask = avail_mask
-        lateness = now - (self.t0 + t)
+        lateness = now - (self.t0 + t_wire)
         if lateness > 0.5 * self.dt_s:
             self.late += 1
         self.max_late_s = max(self.max_late_s, lateness)
         w.apply_faults(t)
-        w.operate(t, eta_d)
-        w.send_inputs(t, eta, nu, f_fb, alpha_fb)
-        deadline = self.t0 + t + self.dt_s
-        bus_fd = self.bus.fileno() if hasattr(self.bus, "fileno") else -1
-        import select
+        w.operate(t_wire, eta_d)
+        w.send_inputs(t, t_wire, eta, nu, f_fb, alpha_fb)
+        deadline = self.t0 + t_wire + self.dt_s
+        fds: list[Any] = [self.mav.sock]
+        try:
+            fd = self.bus.fileno()
+            if isinstance(fd, int) and fd >= 0:
+                fds.append(fd)
+        except NotImplementedError:
+            pass
         while True:
-            w.drives.poll(t)
+            w.drives.poll(t_wire)
             w.op.poll()
             rem = deadline - time.monotonic()
             if rem <= 0:
                 break
-            fds = [self.mav.sock] + ([bus_fd] if isinstance(bus_fd, int) and bus_fd >= 0 else [])
             select.select(fds, [], [], min(rem, 0.02))
-        w.commands(t, alpha_fb, self.last_out, self.n_thr)
-        self.k += 1
+        w.commands(t_wire, alpha_fb, self.last_out, self.n_thr)
+        self.k_wire += 1
         if self.proc is not None and self.proc.poll() is not None:
             raise LinkError(f"the node process died ({self.proc.returncode}):\n{self.log()}")
+
+    def engage(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float], f_fb: Sequence[float],
+               alpha_fb: Sequence[float], avail_mask: int) -> int:
+        """As WireLink.engage, in real time: periods with the initial state until AUTO and the setpoint are
+        acknowledged (LinkError after engage_timeout_s)."""
+        n_max = int(round(self.engage_timeout_s / self.dt_s))
+        for _ in range(n_max):
+            self._period(0.0, eta, nu, eta_d, f_fb, alpha_fb, avail_mask)
+            if not self.world.engage or self.world.ready(eta_d):
+                self.n_engage_periods = self.k_wire
+                return 0
+        raise LinkError(f"the node did not engage within {self.engage_timeout_s} s: acks {self.world.op.acks}, "
+                        f"texts {self.world.op.statustexts}, status {self.world.drives.node_status}\n{self.log()}")
+
+    def exchange(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float],
+                 f_fb: Sequence[float], alpha_fb: Sequence[float], avail_mask: int) -> int:
+        if self.on_period is not None:
+            self.on_period(self.k * self.dt_s)
+        self._period(self.k * self.dt_s, eta, nu, eta_d, f_fb, alpha_fb, avail_mask)
+        self.k += 1
         return 0
 
     def stop(self, timeout_s: float = 30.0) -> dict[str, Any]:
@@ -554,8 +636,6 @@ class DaemonLink(ControllerLink):
             if getattr(self, "_log", None) is not None:
                 self._log.close()
             self.tmp.cleanup()
-            self.ffi.release(self.last_in)
-            self.ffi.release(self.last_out)
 
 
 def _gcs_peer(conn: str) -> tuple[str, int]:

@@ -8,6 +8,7 @@ process over a python-can bus, the counterpart of the C daemon holdfastd for bus
 from __future__ import annotations
 
 import importlib
+import os
 from types import ModuleType
 from typing import Any
 
@@ -33,11 +34,13 @@ class NodeUnavailable(RuntimeError):
 
 
 def load_node(variant: str = "double") -> ModuleType:
-    """The first cffi module of the variant that exports dp_node_init."""
+    """The first cffi module of the variant that exports dp_node_init. ``HOLDFAST_NODE_MODULE_D`` /
+    ``HOLDFAST_NODE_MODULE_F`` name another module to try first (e.g. a sanitizer build of the node)."""
     if variant not in NODE_MODULES:
         raise NodeUnavailable(f"variant {variant!r}: expected one of {', '.join(NODE_MODULES)}")
     errors = []
-    for name in NODE_MODULES[variant]:
+    override = os.environ.get("HOLDFAST_NODE_MODULE_" + ("D" if variant == "double" else "F"))
+    for name in ((override,) if override else ()) + NODE_MODULES[variant]:
         try:
             mod = importlib.import_module(name)
         except ImportError as exc:
@@ -161,8 +164,6 @@ class NodeCore:
         return out
 
     def close(self) -> None:
-        if self._closed:
-            return
-        for obj in (self._data, self._mavbuf, self._frames, self.node, self.cfg):
-            self.ffi.release(obj)
+        """Drop the node. Its memory goes with the last reference (no ffi.release: a cffi view into the node
+        taken by a caller, e.g. ``out``, would otherwise point into freed memory)."""
         self._closed = True

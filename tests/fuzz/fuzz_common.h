@@ -1,0 +1,62 @@
+/* Shared by the node fuzzers: a node in a defined state and the invariants every output must meet. */
+#ifndef FUZZ_COMMON_H
+#define FUZZ_COMMON_H
+
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+#include <math.h>
+
+#include "dp_node.h"
+
+static dp_node_t g_fz_node;
+
+static void fz_init(uint8_t sign)
+{
+    dp_node_cfg_t cfg;
+    dp_node_default_cfg(&cfg);
+    cfg.datum_set = 1;
+    cfg.datum_lat_e7 = 595000000;
+    cfg.datum_lon_e7 = 105000000;
+    if (sign) {
+        memset(cfg.sign_key, 0x5A, sizeof(cfg.sign_key));
+        cfg.sign_key_set = 1;
+        cfg.sign_require = 1;
+        cfg.sign_outgoing = (uint8_t)(sign > 1);
+    }
+    if (dp_node_init(&g_fz_node, &cfg, 1000u) != DP_OK) {
+        abort();
+    }
+}
+
+/* Every frame and byte the node emits: CAN frames with the right CRC and bounded values; MAVLink whole packets. */
+static void fz_check_and_drain(void)
+{
+    dp_can_frame_t fr[DP_NODE_CAN_TXQ_LEN];
+    uint8_t buf[DP_NODE_MAV_TXBUF_LEN];
+    size_t n;
+    unsigned i;
+    n = dp_node_tx_can(&g_fz_node, fr, DP_NODE_CAN_TXQ_LEN);
+    for (i = 0; i < n; ++i) {
+        if (fr[i].len != 8 || dp_node_crc8(fr[i].id, fr[i].data) != fr[i].data[0]) {
+            abort();
+        }
+    }
+    for (i = 0; i < g_fz_node.cfg.ctrl.alloc.n_thr; ++i) {
+        const double f = (double)g_fz_node.thr[i].f_cmd_N;
+        if (!isfinite(f) || f < -1.0 || f > (double)g_fz_node.cfg.ctrl.alloc.thr[i].f_max_N + 1.0 ||
+            !isfinite((double)g_fz_node.thr[i].alpha_cmd_rad)) {
+            abort();
+        }
+    }
+    if (g_fz_node.avail_mask >> g_fz_node.cfg.ctrl.alloc.n_thr) {
+        abort();
+    }
+    while ((n = dp_node_tx_mavlink(&g_fz_node, buf, sizeof(buf))) > 0) {
+        if (buf[0] != 0xFD) {
+            abort();
+        }
+    }
+}
+
+#endif

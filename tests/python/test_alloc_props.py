@@ -1,0 +1,111 @@
+"""Property tests (hypothesis) of dp_alloc_solve: every returned command meets every limit of eq. (44) for its
+step, whatever the configuration, state, demand, availability and iteration cap; iterations never exceed the cap.
+
+The limits are re-derived from the configuration by test_alloc_cases.limit_violations (thrust limits compared
+exactly in the variant's arithmetic; angles to a few ulp(pi), the quantum of an angle stored in [-pi, pi)).
+Each example runs a short sequence of steps so that states the allocator produced itself (a thruster returning
+from an outage below f_min, a rate-limited ramp, a thruster parked on a sector edge) are checked too.
+"""
+
+from __future__ import annotations
+
+import math
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_alloc_cases import (
+    DP_ERR_NO_THRUSTER,
+    DP_ERR_NOT_CONVERGED,
+    DP_OK,
+    N_SECTOR_MAX,
+    limit_violations,
+    new_alloc,
+    sectors_overlap,
+    solve,
+    state_arrays,
+    wrap_pi,
+)
+
+ANG = st.floats(-math.pi, math.pi, allow_nan=False)
+
+
+@st.composite
+def thruster(draw: Any) -> dict[str, Any]:
+    fmax = draw(st.floats(5e3, 2e5))
+    secs: list[dict[str, float]] = []
+    for _ in range(draw(st.integers(0, N_SECTOR_MAX))):
+        lo = draw(ANG)
+        hi = float(wrap_pi(lo + draw(st.floats(0.05, 2.5))))
+        if not any(sectors_overlap((lo, hi), (s["lo_rad"], s["hi_rad"])) for s in secs):
+            secs.append({"lo_rad": lo, "hi_rad": hi})
+    return {"x_m": draw(st.floats(-60, 60)), "y_m": draw(st.floats(-20, 20)),
+            "f_min_N": draw(st.one_of(st.just(0.0), st.floats(0.0, 0.2 * fmax))), "f_max_N": fmax,
+            "df_up_N_s": draw(st.floats(100.0, 1e5)), "df_dn_N_s": draw(st.floats(100.0, 1e5)),
+            "dalpha_max_rad_s": draw(st.floats(0.01, 2.0)), "sectors": secs}
+
+
+@st.composite
+def scenario(draw: Any) -> dict[str, Any]:
+    n = draw(st.integers(1, 8))
+    thr = [draw(thruster()) for _ in range(n)]
+    fmin_max = min(t["f_max_N"] for t in thr)
+    cfg = {"n_thr": n, "thr": thr, "dt_s": draw(st.floats(0.01, 2.0)),
+           "f_ref_N": max(t["f_max_N"] for t in thr) * draw(st.floats(0.5, 2.0)),
+           "l_ref_m": draw(st.floats(5.0, 60.0)), "Q": [draw(st.floats(0.5, 10.0)) for _ in range(n)],
+           "U": [draw(st.floats(0.5, 100.0)) for _ in range(n)], "W": [draw(st.floats(10.0, 2e3)) for _ in range(3)],
+           "max_iter": draw(st.integers(1, 64)), "f_turn_N": draw(st.floats(0.0, 0.05)) * fmin_max}
+    f0 = [draw(st.floats(0.0, t["f_max_N"])) for t in thr]
+    alpha0 = [draw(ANG) for _ in range(n)]
+    scale = draw(st.sampled_from([0.0, 1e3, 3e4, 1e5, 1e6, 1e8]))
+    steps = []
+    for _ in range(draw(st.integers(1, 6))):
+        tau = [draw(st.floats(-1, 1)) * scale, draw(st.floats(-1, 1)) * scale, draw(st.floats(-1, 1)) * scale * 30]
+        mask = draw(st.integers(0, (1 << n) - 1)) if draw(st.booleans()) else (1 << n) - 1
+        steps.append((tau, mask, draw(st.integers(1, 8))))  # (demand, availability, repeats)
+    return {"cfg": cfg, "f0": f0, "alpha0": alpha0, "steps": steps}
+
+
+def run(core: ModuleType, sc: dict[str, Any]) -> None:
+    a, st0 = new_alloc(core, sc["cfg"], sc["f0"], sc["alpha0"])
+    if st0 != DP_OK:
+        # only the float conditioning guard may refuse these ranges: the same configuration is then too
+        # ill-conditioned for float32 (D-ALLOC-5); nothing else is out of range by construction
+        assert st0 == -1
+        cfg = sc["cfg"]
+        assert max(cfg["W"]) / min(min(cfg["Q"]), min(cfg["U"])) > 10.0
+        return
+    cap = sc["cfg"]["max_iter"]
+    n = sc["cfg"]["n_thr"]
+    for tau, mask, reps in sc["steps"]:
+        for _ in range(reps):
+            f0, al0 = state_arrays(core, a)
+            s = solve(core, a, tau, mask)
+            assert s.iterations <= cap
+            if mask == 0:
+                assert s.status == DP_ERR_NO_THRUSTER
+                assert np.all(s.f == 0) and np.all(s.alpha == al0)
+                continue
+            assert s.status in (DP_OK, DP_ERR_NOT_CONVERGED), s.status
+            assert (s.status == DP_OK) == bool(s.converged)
+            v = limit_violations(core, sc["cfg"], f0, al0, mask, s.f, s.alpha)
+            assert not v, v
+            assert np.all(np.isfinite(s.tau_achieved)) and math.isfinite(s.cost)
+            assert len(s.f) == n
+
+
+SETTINGS = settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+
+
+@SETTINGS
+@given(sc=scenario())
+def test_commands_meet_every_limit_double(core_d: ModuleType, sc: dict[str, Any]) -> None:
+    run(core_d, sc)
+
+
+@SETTINGS
+@given(sc=scenario())
+def test_commands_meet_every_limit_float(core_f: ModuleType, sc: dict[str, Any]) -> None:
+    run(core_f, sc)

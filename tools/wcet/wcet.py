@@ -1,0 +1,489 @@
+#!/usr/bin/env python3
+"""Worst-case instruction counts, stack and memory of the control step on the Cortex-M4F (and M7), in QEMU.
+
+    wcet.py --cross-dir build/cross --out build/wcet --budget tools/wcet/budget.toml [--quick] [--shift 10]
+
+1. input sets: the paper's scenarios run in the SIL (float32 core) and recorded; adversarial cases (largest
+   errors, reversals, failed thrusters, calm-then-kick, rejected NaN/Inf/out-of-range inputs, random episodes,
+   a lowered allocator cap that is really hit);
+2. each set is replayed on the real dp_ctrl_step of the cross build in QEMU (firmware/port/cortex-m/replay_main.c)
+   and on the host float32 build; the outputs must agree within the stated tolerance on every step;
+3. a worst-case search tries to beat the maximum: random episodes, host-screened episodes that need the most
+   allocator iterations, and mutations of the worst steps found so far, each measured on the target;
+4. the allocator's bound by construction: fixed part + cap x the largest per-iteration cost seen in the probes;
+5. memory (sizes.py), static stack (stack.py) and the measured stack high-water mark;
+6. report.json + report.md in --out; exit 1 if a budget of --budget is exceeded or conformance fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import sys
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parents[1] / "sil"))
+
+import inputs
+import replay
+import sizes
+import stack
+from holdfast_sil import record as rec
+
+MACHINES = {"cm4f": "mps2-an386", "cm7": "mps2-an500"}
+STATUS = {0: "OK", -2: "NANINF", -3: "RANGE", -5: "NOT_CONVERGED", -7: "NO_THRUSTER"}
+PHASE_GROUPS = {
+    "observer": ["obs_output", "obs_update"],
+    "law": ["law_compute", "law_update"],
+    "ads": ["ads_update"],
+    "allocator": ["alloc_solve"],
+    "feedback": ["tau_fb"],
+}
+
+
+@dataclass
+class Run:
+    """One case replayed on one target, with its conformance result."""
+
+    case: inputs.Case
+    target: str
+    rp: replay.Replay
+    conf: dict[str, Any] | None
+
+
+def stats(x: np.ndarray) -> dict[str, float]:
+    if len(x) == 0:
+        return {"max": 0, "p99": 0, "median": 0, "n": 0}
+    return {"max": int(np.max(x)), "p99": float(np.percentile(x, 99)), "median": float(np.median(x)), "n": len(x)}
+
+
+def tolerance(budget: dict[str, Any], ctrl_cfg: dict[str, Any]) -> replay.Tolerance:
+    """Per-field absolute tolerances scaled by the case's own full scale (thrust, tau_ref, ...)."""
+    c = budget["conformance"]
+    fs = float(c["full_scale_frac"])
+    f_ref = float(ctrl_cfg["alloc"]["f_ref_N"])
+    tau_ref = f_ref * float(ctrl_cfg["alloc"]["l_ref_m"])
+    return replay.Tolerance(float(c["rtol"]), {
+        "f_cmd_N": fs * f_ref, "alpha_cmd_rad": fs * math.pi, "tau_c": fs * tau_ref, "d_hat": fs * tau_ref,
+        "chi": float(c["chi_atol"]), "s_v": float(c["s_v_atol"])})
+
+
+class Campaign:
+    def __init__(self, a: argparse.Namespace, budget: dict[str, Any]) -> None:
+        self.a = a
+        self.budget = budget
+        self.out: Path = a.out
+        self.runs: list[Run] = []
+        self.rec_dir = self.out / "recordings"
+        self.rec_dir.mkdir(parents=True, exist_ok=True)
+        self.t_qemu = 0.0
+
+    def replay_case(self, case: inputs.Case, conform: bool = True) -> list[Run]:
+        path = self.rec_dir / (case.name.replace(":", "_").replace("/", "_") + ".hfrec")
+        rec.write(path, case.n_thr, case.records, case.cfg, rec.SOURCE_FLOAT)
+        host = replay.run_host(rec.read(path)) if conform else None
+        runs = []
+        for t in self.a.targets:
+            t0 = time.perf_counter()
+            rp = replay.run_target(self.a.cross_dir / t / "replay.elf", MACHINES[t], self.a.shift, path)
+            self.t_qemu += time.perf_counter() - t0
+            if len(rp.step) != case.n_steps:
+                raise replay.ReplayError(f"{case.name}: {len(rp.step)} steps replayed, {case.n_steps} recorded")
+            conf = replay.conformance(rp, host, tolerance(self.budget, case.ctrl_cfg)) if host else None
+            runs.append(Run(case, t, rp, conf))
+        self.runs.extend(runs)
+        return runs
+
+    def steps(self, target: str) -> list[tuple[Run, int]]:
+        return [(r, i) for r in self.runs if r.target == target for i in range(len(r.rp.step))]
+
+    def worst(self, target: str, k: int = 1, group: str | None = None) -> list[tuple[Run, int]]:
+        cand = []
+        for r in self.runs:
+            if r.target != target or (group is not None and not r.case.name.startswith(group)):
+                continue
+            idx = np.argsort(-r.rp.step, kind="stable")[:k]
+            cand += [(int(r.rp.step[i]), r, int(i)) for i in idx]
+        cand.sort(key=lambda c: -c[0])
+        return [(r, i) for _, r, i in cand[:k]]
+
+
+def describe(run: Run, i: int) -> dict[str, Any]:
+    rows = run.case.records
+    steps = rows[(rows["kind"] == rec.KIND_STEP) | (rows["kind"] == rec.KIND_PROBE)]
+    r = steps[i]
+    n = run.case.n_thr
+    e = np.array(r["eta"], dtype=float) - np.array(r["eta_d"], dtype=float)
+    return {
+        "case": run.case.name, "episode": run.case.episode[i], "step": run.case.index[i],
+        "instructions": int(run.rp.step[i]), "status": STATUS.get(int(run.rp.status[i]), int(run.rp.status[i])),
+        "flags": int(run.rp.flags[i]), "alloc_iter": int(run.rp.alloc_iter[i]),
+        "stack_bytes": int(run.rp.stack[i]),
+        "inputs": {"eta": [float(x) for x in r["eta"]], "nu": [float(x) for x in r["nu"]],
+                   "eta_d": [float(x) for x in r["eta_d"]], "e_eta": [float(x) for x in e],
+                   "f_fb_N": [float(x) for x in r["f_fb_N"][:n]],
+                   "alpha_fb_rad": [float(x) for x in r["alpha_fb_rad"][:n]], "avail_mask": int(r["avail_mask"])},
+        "phases": {g: int(sum(run.rp.phases[p][i] for p in ps)) for g, ps in PHASE_GROUPS.items()},
+    }
+
+
+def alloc_bound(c: Campaign, target: str, cap: int) -> dict[str, Any]:
+    """Bound of the step by construction: non-allocator part + allocator fixed part + the QP's iterations."""
+    incr: list[tuple[int, int, str]] = []   # (cost of one more iteration, qp size, where)
+    first: list[int] = []
+    fixed: list[int] = []
+    nonalloc: list[int] = []
+    n_probes = 0
+    for r in c.runs:
+        if r.target != target:
+            continue
+        rp = r.rp
+        acc = (rp.status == 0) | (rp.status == -5) | (rp.status == -7)
+        nonalloc += list((rp.step - rp.phases["alloc_solve"])[acc])
+        for i, pr in rp.probes.items():
+            if not pr:
+                continue
+            n_probes += 1
+            first.append(pr[0][1])
+            for (u0, c0), (u1, c1) in itertools.pairwise(pr):
+                if u1 == u0 + 1:
+                    incr.append((c1 - c0, rp.probe_n[i], f"{r.case.name}/{r.case.episode[i]}@{r.case.index[i]}"))
+            it = int(rp.alloc_iter[i])
+            qp_actual = next((cc for (u, cc) in pr if u == it), None)
+            if qp_actual is not None and rp.phases["alloc_solve"][i] > 0:
+                fixed.append(int(rp.phases["alloc_solve"][i]) - qp_actual)
+    if not incr or not first or not fixed:
+        return {"probes": n_probes, "error": "no allocator probes with more than one iteration"}
+    imax = max(incr)
+    res = {
+        "cap": cap, "probes": n_probes, "iteration_samples": len(incr),
+        "per_iteration_max": imax[0], "per_iteration_max_at": imax[2], "qp_size": imax[1],
+        "per_iteration_median": float(np.median([x[0] for x in incr])),
+        "first_solve_max": int(max(first)), "alloc_fixed_max": int(max(fixed)),
+        "non_alloc_max": int(max(nonalloc)),
+    }
+    res["qp_bound"] = res["first_solve_max"] + (cap - 1) * res["per_iteration_max"]
+    res["alloc_bound"] = res["alloc_fixed_max"] + res["qp_bound"]
+    res["step_bound"] = res["non_alloc_max"] + res["alloc_bound"]
+    res["formula"] = (f"step <= non-allocator max {res['non_alloc_max']} + allocator fixed part "
+                      f"{res['alloc_fixed_max']} + first QP iteration (with set-up) {res['first_solve_max']} + "
+                      f"({cap} - 1) x per-iteration max {res['per_iteration_max']} = {res['step_bound']}")
+    return res
+
+
+def search(c: Campaign, cfg: dict[str, Any], rounds: int, n_mut: int, n_proxy: int, seed: int) -> dict[str, Any]:
+    t = c.a.targets[0]
+    rng = np.random.default_rng(seed)
+    hist = []
+    best0 = c.worst(t)[0]
+    best_val = int(best0[0].rp.step[best0[1]])
+    hist.append({"stage": "before search", "max": best_val, "at": describe(*best0)["case"]})
+    # random
+    c.replay_case(inputs.case_random(cfg, n_episodes=max(10, n_proxy // 20), n_steps=20, seed=seed + 1))
+    w = c.worst(t)[0]
+    hist.append({"stage": "random episodes", "max": int(w[0].rp.step[w[1]]), "beat": int(w[0].rp.step[w[1]]) > best_val})
+    best_val = max(best_val, int(w[0].rp.step[w[1]]))
+    # host-screened: random episodes on the host, keep the steps that need the most allocator iterations
+    b = inputs.CaseBuilder("search:proxy", "host-screened episodes", cfg)
+    scored: list[tuple[int, int, int]] = []
+    for j in range(n_proxy):
+        inputs.random_episode(b, rng, f"p{j}", 20, probe=False)
+    its = b.case().records
+    steps = its[its["kind"] != rec.KIND_INIT]
+    order = np.argsort(-steps["alloc_iter"], kind="stable")[:24]
+    pool = b.case()
+    scored = [(int(steps["alloc_iter"][i]), i, 0) for i in order]
+    top = inputs.CaseBuilder("search:max-iterations", f"the 24 of {n_proxy * 20} host-screened random steps that "
+                             "need the most allocator iterations, with their episode prefix", cfg)
+    for _, i, _ in scored:
+        inputs.replay_prefix(top, pool, pool.episode[i], pool.index[i], None, tag=f"/s{i}")
+    c.replay_case(top.case())
+    w = c.worst(t)[0]
+    hist.append({"stage": "host-screened (most allocator iterations)", "max": int(w[0].rp.step[w[1]]),
+                 "beat": int(w[0].rp.step[w[1]]) > best_val, "max_iterations_screened": int(scored[0][0])})
+    best_val = max(best_val, int(w[0].rp.step[w[1]]))
+    # targeted: mutate the last input of the worst steps so far (each with its own configuration)
+    for rd in range(rounds):
+        builders: dict[bytes, inputs.CaseBuilder] = {}
+        for run, i in c.worst(t, k=4):
+            mb = builders.get(run.case.cfg)
+            if mb is None:
+                mb = inputs.CaseBuilder(f"search:mutate{rd}.{len(builders)}", f"round {rd}: up to {n_mut} mutations "
+                                        "of the last input of each of the 4 worst steps", run.case.ctrl_cfg)
+                builders[run.case.cfg] = mb
+            # a late step of a long episode is re-run from its INIT: keep each seed's mutants to ~6000 steps
+            n_this = max(2, min(n_mut, 6000 // (run.case.index[i] + 1)))
+            for j in range(n_this):
+                inputs.replay_prefix(mb, run.case, run.case.episode[i], run.case.index[i],
+                                     inputs.mutator(rng, run.case.ctrl_cfg, run.case.n_thr),
+                                     tag=f"/m{rd}.{len(mb.episode)}.{j}")
+        for mb in builders.values():
+            c.replay_case(mb.case())
+        w = c.worst(t)[0]
+        v = int(w[0].rp.step[w[1]])
+        hist.append({"stage": f"mutation round {rd}", "max": v, "beat": v > best_val})
+        best_val = max(best_val, v)
+    return {"history": hist, "final_max": best_val}
+
+
+def markdown(rep: dict[str, Any]) -> str:
+    L = ["# holdfast WCET and memory report", ""]
+    L.append(f"Counter: {rep['counter']}. Estimates in microseconds are **estimates** from the cycle model "
+             f"stated below, not measurements.")
+    L.append("")
+    for t, tr in rep["targets"].items():
+        L.append(f"## {t} ({MACHINES[t]})")
+        L.append("")
+        L.append("| input set | steps | max | p99 | median | max stack B |")
+        L.append("|---|---:|---:|---:|---:|---:|")
+        for name, s in tr["per_case"].items():
+            L.append(f"| {name} | {s['n']} | {s['max']} | {s['p99']:.0f} | {s['median']:.0f} | {s['stack_max']} |")
+        a = tr["all"]
+        L.append(f"| **all** | {a['n']} | **{a['max']}** | {a['p99']:.0f} | {a['median']:.0f} | {tr['stack_max']} |")
+        L.append("")
+        L.append("Per phase (instructions, all accepted steps):")
+        L.append("")
+        L.append("| phase | max | p99 | median |")
+        L.append("|---|---:|---:|---:|")
+        for g, s in tr["phases"].items():
+            L.append(f"| {g} | {s['max']} | {s['p99']:.0f} | {s['median']:.0f} |")
+        L.append("")
+        w = tr["worst"]
+        L.append(f"Worst step: **{w['instructions']}** instructions, {w['case']} / {w['episode']} step {w['step']} "
+                 f"(status {w['status']}, {w['alloc_iter']} allocator iterations, mask {w['inputs']['avail_mask']:b},"
+                 f" e_eta = {[round(x, 3) for x in w['inputs']['e_eta']]}).")
+        L.append("")
+        if "bound" in tr:
+            b = tr["bound"]
+            if "formula" in b:
+                L.append(f"Bound by construction: {b['formula']} instructions "
+                         f"(per-iteration max measured at {b['per_iteration_max_at']}, {b['iteration_samples']} "
+                         f"iteration samples from {b['probes']} probes).")
+                L.append("")
+        if "estimate_us" in tr:
+            e = tr["estimate_us"]
+            L.append(f"Estimate at {e['clock_hz'] / 1e6:.0f} MHz ({e['model']}): worst measured step "
+                     f"{e['worst_low']:.0f}-{e['worst_high']:.0f} us; bound {e['bound_low']:.0f}-"
+                     f"{e['bound_high']:.0f} us.")
+            L.append("")
+    s = rep["search"]
+    L.append("## Worst-case search")
+    L.append("")
+    for h in s["history"]:
+        L.append(f"- {h['stage']}: max {h['max']}" + (" (beat the previous maximum)" if h.get("beat") else ""))
+    L.append("")
+    L.append("## Conformance (target vs host float32)")
+    L.append("")
+    cf = rep["conformance"]
+    L.append(f"{cf['steps']} steps compared, {cf['failed_steps']} outside tolerance; status/flags/iteration "
+             f"mismatches: {cf['discrete_mismatches']}. Tolerance: |target - host| <= atol + {cf['rtol']} |host|, "
+             f"atol = {cf['full_scale_frac']} of full scale (thrust f_ref, tau_ref, pi) and {cf['abs']}.")
+    L.append("")
+    L.append("| field | max abs diff | max diff / tolerance |")
+    L.append("|---|---:|---:|")
+    for k, v in cf["fields"].items():
+        L.append(f"| {k} | {v['max_abs_diff']:.3g} | {v['max_diff_over_tolerance']:.3g} |")
+    L.append("")
+    m = rep["memory"]
+    L.append("## Memory")
+    L.append("")
+    L.append("| target | core flash B (own + lib) | controller state B | static stack B | measured stack B |")
+    L.append("|---|---:|---:|---:|---:|")
+    for t, mm in m.items():
+        L.append(f"| {t} | {mm['core_flash_bytes']} ({mm['core_flash_own_bytes']} + {mm['core_flash_lib_bytes']}) "
+                 f"| {mm['structs'].get('dp_ctrl_t')} | {mm['stack_static']} | {mm['stack_measured']} |")
+    L.append("")
+    L.append("Per module (objects, before --gc-sections; cm4f): " + ", ".join(
+        f"{k} {v['text']}/{v['data']}/{v['bss']}" for k, v in sorted(m[next(iter(m))]["objects"].items())))
+    L.append("")
+    L.append("Struct sizes (cm4f): " + ", ".join(f"{k} {v}" for k, v in sorted(m[next(iter(m))]["structs"].items())))
+    L.append("")
+    L.append("## Budgets (tools/wcet/budget.toml) and goals")
+    L.append("")
+    L.append("| check | value | budget | goal | |")
+    L.append("|---|---:|---:|---:|---|")
+    for b in rep["budget_checks"]:
+        L.append(f"| {b['name']} | {b['value']} | {b['budget']} | {b.get('goal', '')} | "
+                 f"{'ok' if b['ok'] else 'EXCEEDED'}{'' if b.get('goal_met', True) else ', goal not met'} |")
+    L.append("")
+    return "\n".join(L)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cross-dir", type=Path, default=Path("build/cross"))
+    ap.add_argument("--out", type=Path, default=Path("build/wcet"))
+    ap.add_argument("--budget", type=Path, default=HERE / "budget.toml")
+    ap.add_argument("--shift", type=int, default=10)
+    ap.add_argument("--targets", default="cm4f,cm7")
+    ap.add_argument("--quick", action="store_true", help="shorter scenarios and a smaller search")
+    ap.add_argument("--seed", type=int, default=1034)
+    a = ap.parse_args()
+    a.targets = a.targets.split(",")
+    budget = tomllib.loads(a.budget.read_text())
+    t_start = time.perf_counter()
+    c = Campaign(a, budget)
+    from holdfast_sil import scenario
+
+    dur = 120.0 if a.quick else None
+    print(f"wcet: replaying on {', '.join(a.targets)} (QEMU -icount shift={a.shift})")
+    for name in scenario.PAPER_SCENARIOS:
+        c.replay_case(inputs.scenario_case(name, dur, probe_every=25))
+    cfg = inputs.default_ctrl_cfg()
+    for case in (inputs.case_large_errors(cfg), inputs.case_reversal(cfg), inputs.case_thruster_failure(cfg),
+                 inputs.case_calm_then_kick(cfg), inputs.case_rejected(cfg),
+                 inputs.case_random(cfg, n_episodes=20 if a.quick else 60, n_steps=30, seed=a.seed),
+                 inputs.case_alloc_cap({}, 2), inputs.case_alloc_cap({}, 4)):
+        c.replay_case(case)
+    srch = search(c, cfg, rounds=2 if a.quick else 4, n_mut=10 if a.quick else 25,
+                  n_proxy=200 if a.quick else 1000, seed=a.seed)
+
+    rep: dict[str, Any] = {"counter": f"QEMU -icount shift={a.shift}: SysTick ticks converted to instructions "
+                           "(exact; tools/wcet/qemu.py)", "targets": {}, "search": srch}
+    cap = int(cfg["alloc"]["max_iter"])
+    clock = budget["clock"]
+    for t in a.targets:
+        runs = [r for r in c.runs if r.target == t]
+        allsteps = np.concatenate([r.rp.step for r in runs])
+        per_case = {}
+        for r in runs:
+            s = stats(r.rp.step)
+            s["stack_max"] = int(r.rp.stack.max()) if len(r.rp.stack) else 0
+            s["alloc_iter_max"] = int(r.rp.alloc_iter.max()) if len(r.rp.alloc_iter) else 0
+            s["cap_hits"] = int(np.sum(r.rp.status == -5))
+            s["rejected"] = int(np.sum((r.rp.status == -2) | (r.rp.status == -3)))
+            s["description"] = r.case.description
+            per_case[r.case.name] = s
+        ph = {}
+        acc = [((r.rp.status == 0) | (r.rp.status == -5) | (r.rp.status == -7)) for r in runs]
+        for g, names in PHASE_GROUPS.items():
+            vals = np.concatenate([sum(r.rp.phases[p] for p in names)[m] for r, m in zip(runs, acc, strict=True)])
+            ph[g] = stats(vals)
+        rest = np.concatenate([(r.rp.step - sum(r.rp.phases[p] for ps in PHASE_GROUPS.values() for p in ps))[m]
+                               for r, m in zip(runs, acc, strict=True)])
+        ph["validation and glue (step - phases)"] = stats(rest)
+        ph["node"] = {"max": 0, "p99": 0, "median": 0, "n": 0, "note": "the node is not cross-built yet"}
+        wr, wi = c.worst(t)[0]
+        tr: dict[str, Any] = {"all": stats(allsteps), "per_case": per_case, "phases": ph, "worst": describe(wr, wi),
+                              "stack_max": int(max(r.rp.stack.max() for r in runs)),
+                              "top5": [describe(r, i) for r, i in c.worst(t, k=5)]}
+        tr["bound"] = alloc_bound(c, t, cap)
+        hz = float(clock[f"{t}_hz"])
+        lo, hi = float(clock["cpi_low"]), float(clock["cpi_high"])
+        tr["estimate_us"] = {"clock_hz": hz, "model": f"cycles = instructions x CPI, CPI {lo}-{hi} "
+                             "(zero-wait-state memory at CPI 1; see docs/wcet.md)",
+                             "worst_low": tr["all"]["max"] * lo / hz * 1e6, "worst_high": tr["all"]["max"] * hi / hz * 1e6,
+                             "bound_low": tr["bound"].get("step_bound", 0) * lo / hz * 1e6,
+                             "bound_high": tr["bound"].get("step_bound", 0) * hi / hz * 1e6}
+        rep["targets"][t] = tr
+
+    # conformance over every case of the first target (the targets share one recording per case)
+    confs = [r.conf for r in c.runs if r.target == a.targets[0] and r.conf is not None]
+    cf: dict[str, Any] = {"steps": sum(x["steps"] for x in confs), "failed_steps": sum(x["failed_steps"] for x in confs),
+                          "rtol": budget["conformance"]["rtol"],
+                          "full_scale_frac": budget["conformance"]["full_scale_frac"],
+                          "abs": {"chi": budget["conformance"]["chi_atol"], "s_v": budget["conformance"]["s_v_atol"]},
+                          "discrete_mismatches": {k: sum(x["discrete_mismatches"][k] for x in confs)
+                                                  for k in ("status", "flags", "alloc_iter")},
+                          "fields": {}}
+    for k in replay.REAL_FIELDS:
+        cf["fields"][k] = {"max_abs_diff": max(x["fields"][k]["max_abs_diff"] for x in confs),
+                           "max_diff_over_tolerance": max(x["fields"][k]["max_diff_over_tolerance"] for x in confs)}
+    cf["per_case_failed"] = {r.case.name: r.conf["failed_steps"] for r in c.runs
+                             if r.target == a.targets[0] and r.conf and r.conf["failed_steps"]}
+    # the M7 image must agree too
+    cf["targets_checked"] = sorted({r.target for r in c.runs if r.conf is not None})
+    cf["failed_steps_all_targets"] = sum(r.conf["failed_steps"] for r in c.runs if r.conf is not None)
+    rep["conformance"] = cf
+
+    mem = {}
+    sz = sizes.collect(a.cross_dir)
+    for t in a.targets:
+        st = stack.analyse(a.cross_dir / t, "dp_ctrl_step", a.cross_dir / t / "replay.elf")
+        m = sz[t]
+        m["stack_static"] = st.bytes
+        m["stack_static_path"] = st.path
+        m["stack_static_problems"] = st.problems
+        m["stack_measured"] = rep["targets"][t]["stack_max"]
+        mem[t] = m
+    rep["memory"] = mem
+
+    # budgets and goals
+    checks = []
+    bs = budget["step"]
+    for t in a.targets:
+        tr = rep["targets"][t]
+        if f"{t}_max_instructions" in bs:
+            checks.append({"name": f"{t} worst measured step (instructions)", "value": tr["all"]["max"],
+                           "budget": bs[f"{t}_max_instructions"], "goal": bs.get(f"{t}_goal_instructions")})
+        if f"{t}_bound_instructions" in bs and "step_bound" in tr["bound"]:
+            checks.append({"name": f"{t} step bound by construction (instructions)",
+                           "value": tr["bound"]["step_bound"], "budget": bs[f"{t}_bound_instructions"],
+                           "goal": bs.get(f"{t}_goal_instructions")})
+        for g, lim in budget.get("phase", {}).get(t, {}).items():
+            checks.append({"name": f"{t} phase {g} max (instructions)", "value": tr["phases"][g]["max"],
+                           "budget": lim})
+    mb = budget["memory"]
+    for t in a.targets:
+        m = mem[t]
+        checks.append({"name": f"{t} controller state dp_ctrl_t (bytes)", "value": m["structs"]["dp_ctrl_t"],
+                       "budget": mb["state_bytes_max"], "goal": mb.get("state_bytes_goal")})
+        checks.append({"name": f"{t} step stack, static bound (bytes)", "value": m["stack_static"],
+                       "budget": mb["stack_bytes_max"], "goal": mb.get("stack_bytes_goal")})
+        checks.append({"name": f"{t} step stack, measured high-water (bytes)", "value": m["stack_measured"],
+                       "budget": mb["stack_bytes_max"], "goal": mb.get("stack_bytes_goal")})
+        checks.append({"name": f"{t} core flash (bytes)", "value": m["core_flash_bytes"],
+                       "budget": mb["flash_bytes_max"], "goal": mb.get("flash_bytes_goal")})
+    for ch in checks:
+        ch["ok"] = ch["value"] is not None and ch["value"] <= ch["budget"]
+        if ch.get("goal") is not None:
+            ch["goal_met"] = ch["value"] is not None and ch["value"] <= ch["goal"]
+    problems = [f"{ch['name']}: {ch['value']} > budget {ch['budget']}" for ch in checks if not ch["ok"]]
+    if cf["failed_steps_all_targets"]:
+        problems.append(f"conformance: {cf['failed_steps_all_targets']} steps outside tolerance "
+                        f"({cf['per_case_failed']})")
+    for t in a.targets:
+        tr = rep["targets"][t]
+        if "step_bound" in tr["bound"] and tr["all"]["max"] > tr["bound"]["step_bound"]:
+            problems.append(f"{t}: a measured step ({tr['all']['max']}) exceeds the bound by construction")
+        if mem[t]["stack_static"] is None or mem[t]["stack_measured"] > mem[t]["stack_static"]:
+            problems.append(f"{t}: measured stack {mem[t]['stack_measured']} exceeds the static bound "
+                            f"{mem[t]['stack_static']}")
+        if mem[t]["stack_static_problems"]:
+            problems.append(f"{t}: static stack analysis: {mem[t]['stack_static_problems']}")
+    cap_cases = [n for n, s in rep["targets"][a.targets[0]]["per_case"].items() if n.startswith("adv:alloc-cap")]
+    if not all(rep["targets"][a.targets[0]]["per_case"][n]["cap_hits"] > 0 for n in cap_cases):
+        problems.append("an alloc-cap case never hit its cap")
+    rep["budget_checks"] = checks
+    rep["problems"] = problems
+    rep["wall_s"] = {"total": time.perf_counter() - t_start, "qemu": c.t_qemu}
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "report.json").write_text(json.dumps(rep, indent=1, default=lambda o: o.tolist()
+                                                  if isinstance(o, np.ndarray) else int(o)))
+    (a.out / "report.md").write_text(markdown(rep))
+    for t in a.targets:
+        tr = rep["targets"][t]
+        w = tr["worst"]
+        print(f"wcet [{t}]: {tr['all']['n']} steps; max {tr['all']['max']} p99 {tr['all']['p99']:.0f} "
+              f"median {tr['all']['median']:.0f} instructions; worst: {w['case']} / {w['episode']} step {w['step']}; "
+              f"bound {tr['bound'].get('step_bound')}; stack {mem[t]['stack_measured']} measured / "
+              f"{mem[t]['stack_static']} static; flash {mem[t]['core_flash_bytes']} B")
+    print(f"wcet: conformance {cf['steps']} steps, {cf['failed_steps_all_targets']} outside tolerance; "
+          f"report {a.out / 'report.md'} ({rep['wall_s']['total']:.0f} s, QEMU {c.t_qemu:.0f} s)")
+    for p in problems:
+        print(f"wcet: FAIL {p}")
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
