@@ -40,6 +40,8 @@ CROSS_LDLIBS := -Wl,--start-group -lm -lc -lgcc -Wl,--end-group
 # The node (firmware/node/): built once mk/node.mk defines NODE_SRC (its C sources), with NODE_INCLUDES (extra
 # -I flags, e.g. the generated CAN and MAVLink codecs) and NODE_GEN_DEPS (generated headers to make first).
 # The node's codecs are generated at build time, so its sources alone are not enough to cross-compile it.
+# mk/node.mk is read after this file, so everything node-related here is expanded late: in recipes (which run
+# after all makefiles are read), through a sub-make for the generated headers and the node libraries.
 CROSS_NODE_DIR := firmware/node
 CROSS_NODE_SRC = $(NODE_SRC)
 CROSS_NODE_INC = -I$(CROSS_NODE_DIR) $(NODE_INCLUDES)
@@ -65,8 +67,9 @@ $(CROSS_DIR)/$(1)/libholdfast_core.a: $$(CROSS_OBJ_$(1))
 	@rm -f $$@
 	$(CROSS_AR) rcs $$@ $$^
 
-$(CROSS_DIR)/$(1)/node/%.o: $(CROSS_NODE_DIR)/%.c $(CORE_HDR) $$(wildcard $(CROSS_NODE_DIR)/*.h) | $$(NODE_GEN_DEPS)
+$(CROSS_DIR)/$(1)/node/%.o: $(CROSS_NODE_DIR)/%.c $(CORE_HDR) $$(wildcard $(CROSS_NODE_DIR)/*.h)
 	@mkdir -p $$(@D)
+	$$(if $$(NODE_GEN_DEPS),@$$(MAKE) --no-print-directory $$(NODE_GEN_DEPS))
 	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) $$(CROSS_NODE_INC) -c $$< -o $$@
 
 $(CROSS_DIR)/$(1)/libholdfast_node.a: $$(patsubst $(CROSS_NODE_DIR)/%.c,$(CROSS_DIR)/$(1)/node/%.o,$$(CROSS_NODE_SRC))
@@ -81,8 +84,9 @@ $(CROSS_DIR)/$(1)/port/dp_cal_S.o: $(PORT_CM_DIR)/dp_cal.S
 	@mkdir -p $$(@D)
 	$(CROSS_CC) $(CROSS_ARCH_$(1)) -c $$< -o $$@
 
-$(CROSS_DIR)/$(1)/port/dp_sizes.o: $(PORT_CM_DIR)/dp_sizes.c $(CORE_HDR) $$(if $$(filter 1,$$(CROSS_HAVE_NODE)),$$(wildcard $(CROSS_NODE_DIR)/*.h)) | $$(NODE_GEN_DEPS)
+$(CROSS_DIR)/$(1)/port/dp_sizes.o: $(PORT_CM_DIR)/dp_sizes.c $(CORE_HDR) $$(wildcard $(CROSS_NODE_DIR)/*.h)
 	@mkdir -p $$(@D)
+	$$(if $$(filter 1,$$(CROSS_HAVE_NODE)),$$(if $$(NODE_GEN_DEPS),@$$(MAKE) --no-print-directory $$(NODE_GEN_DEPS)))
 	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) -I$(PORT_CM_DIR) $$(CROSS_NODE_INC) \
 	  -DDP_HAVE_NODE=$$(CROSS_HAVE_NODE) -c $$< -o $$@
 
@@ -113,8 +117,9 @@ $(CROSS_DIR)/$(1)/selftest.elf: $$(CROSS_PORT_OBJ_$(1)) $(CROSS_DIR)/$(1)/port/d
 	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_LDFLAGS) -T mps2.ld -Wl,-Map=$$(@:.elf=.map) \
 	  $$(filter %.o %.a,$$^) $(CROSS_LDLIBS) -o $$@
 
-CROSS_LIBS_$(1) := $(CROSS_DIR)/$(1)/libholdfast_core.a $$(if $$(filter 1,$$(CROSS_HAVE_NODE)),$(CROSS_DIR)/$(1)/libholdfast_node.a)
-CROSS_ALL_$(1) := $$(CROSS_LIBS_$(1)) $(CROSS_DIR)/$(1)/replay.elf $(CROSS_DIR)/$(1)/replay-dwt.elf \
+# (recursive: the node library joins once mk/node.mk has defined NODE_SRC)
+CROSS_LIBS_$(1) = $(CROSS_DIR)/$(1)/libholdfast_core.a $$(if $$(filter 1,$$(CROSS_HAVE_NODE)),$(CROSS_DIR)/$(1)/libholdfast_node.a)
+CROSS_ALL_$(1) := $(CROSS_DIR)/$(1)/libholdfast_core.a $(CROSS_DIR)/$(1)/replay.elf $(CROSS_DIR)/$(1)/replay-dwt.elf \
                   $(CROSS_DIR)/$(1)/selftest.elf $(CROSS_DIR)/$(1)/port/dp_sizes.o
 endef
 $(foreach t,$(CROSS_TARGETS),$(eval $(call CROSS_TARGET_RULES,$(t))))
@@ -129,6 +134,8 @@ $(CROSS_DIR)/dp_replay_state.c: $(CORE_HDR) $(WCET_TOOLS)/state.py | deps
 .PHONY: cross cross-check wcet wcet-selftest size-report
 
 cross: $(CROSS_ALL)
+	$(if $(filter 1,$(CROSS_HAVE_NODE)),@$(MAKE) --no-print-directory \
+	  $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/libholdfast_node.a))
 
 # The configuration crosses from host to target as raw bytes: every field's offset must agree (generated check).
 $(CROSS_DIR)/layout_check.c: $(PY_EXT) $(WCET_TOOLS)/layout.py
@@ -138,7 +145,7 @@ $(CROSS_DIR)/layout_check.c: $(PY_EXT) $(WCET_TOOLS)/layout.py
 $(CROSS_DIR)/%/layout_check.o: $(CROSS_DIR)/layout_check.c $(CORE_HDR)
 	$(CROSS_CC) $(CROSS_ARCH_$*) $(CROSS_CFLAGS) -c $< -o $@
 
-cross-check: $(CROSS_ALL) $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/layout_check.o) | deps
+cross-check: cross $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/layout_check.o) | deps
 	$(PY) $(WCET_TOOLS)/symcheck.py $(foreach t,$(CROSS_TARGETS),$(CROSS_LIBS_$(t)) $(CROSS_DIR)/$(t)/replay.elf \
 	  $(CROSS_DIR)/$(t)/replay-dwt.elf)
 	$(PY) $(WCET_TOOLS)/stack.py --ci-dir $(CROSS_DIR)/cm4f --root dp_ctrl_step --budget $(WCET_TOOLS)/budget.toml
@@ -150,13 +157,13 @@ wcet-selftest: $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/selftest.elf) | de
 	  $(PY) $(WCET_TOOLS)/qemu.py --machine $$m --shift $(WCET_ICOUNT_SHIFT) --timeout 60 $(CROSS_DIR)/$$t/selftest.elf; \
 	done
 
-size-report: $(CROSS_ALL) | deps
+size-report: cross | deps
 	@mkdir -p $(WCET_DIR)
 	$(PY) $(WCET_TOOLS)/sizes.py --cross-dir $(CROSS_DIR) --out $(WCET_DIR)/sizes.json
 
 # make wcet: WCET_FLAGS=--quick for a smaller replay set
 WCET_FLAGS ?=
-wcet: $(CROSS_ALL) $(PY_EXT) | deps
+wcet: cross $(PY_EXT) | deps
 	$(PY) $(WCET_TOOLS)/wcet.py --cross-dir $(CROSS_DIR) --out $(WCET_DIR) --budget $(WCET_TOOLS)/budget.toml \
 	  --shift $(WCET_ICOUNT_SHIFT) $(WCET_FLAGS)
 

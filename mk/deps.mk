@@ -19,7 +19,7 @@ $(STAMPS)/apt: $(APT_LIST)
 	fi
 	@touch $@
 
-$(STAMPS)/venv: $(PIP_REQ) sil/pyproject.toml
+$(STAMPS)/venv: $(PIP_REQ) sil/pyproject.toml | $(STAMPS)/apt
 	@mkdir -p $(STAMPS)
 	@test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install -q --disable-pip-version-check -r $(PIP_REQ)

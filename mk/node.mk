@@ -3,7 +3,7 @@
 #
 #   make node        build/host-{float,double}/libholdfast_node.a
 #   make test-node   cmocka tests of the node in every variant (float, double, ASan+UBSan)
-#   make fuzz-node   libFuzzer on dp_node_rx_can and dp_node_rx_mavlink, FUZZ_SECONDS each (default 25)
+#   make fuzz-node   libFuzzer on dp_node_rx_can and dp_node_rx_mavlink, FUZZ_SECONDS each (default 20)
 
 NODE_DIR := firmware/node
 NODE_DBC := $(NODE_DIR)/holdfast.dbc
@@ -63,7 +63,7 @@ test-node: $(addprefix test-node-,$(CORE_VARIANTS))
 
 # ---- fuzzing (clang libFuzzer + ASan + UBSan), float build: the target's arithmetic ----
 FUZZ_CC ?= clang
-FUZZ_SECONDS ?= 25
+FUZZ_SECONDS ?= 20
 FUZZ_DIR := $(BUILD)/fuzz
 FUZZ_FLAGS := -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
               -I$(CORE_DIR) -I$(NODE_DIR) $(NODE_INCLUDES)

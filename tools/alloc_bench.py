@@ -34,7 +34,7 @@ try:
 except ImportError:
     sys.path.insert(1, str(REPO / "sil"))
 
-import test_alloc_cases as tc  # noqa: E402
+tc = importlib.import_module("test_alloc_cases")
 
 CAPS = (4, 8, 16, 24, 32, 48)
 

@@ -515,6 +515,8 @@ static uint8_t al_most_negative(const dp_alloc_qp_t *qp, const dp_real_t *z, con
  * bounds as the only constraints). Per iteration: reduced minimiser on the free set F with the working set W
  * held at its bounds,  H_FF z*_F = -(g_F + H_FW z_W)  (Cholesky), then either a blocked step (ratio test, the
  * blocking bound joins W) or, at the full step, the KKT test (the most negative multiplier leaves W).
+ * The iteration count is capped, not bounded a priori (D-ALLOC-7): at the cap the current iterate, which is
+ * feasible, is returned with DP_ERR_NOT_CONVERGED.
  */
 dp_status_t dp_alloc_qp_solve(const dp_alloc_qp_t *qp, uint16_t max_iter, dp_real_t *z, int8_t *ws,
                               uint16_t *iters)
@@ -855,7 +857,10 @@ dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_
         }
     }
 
-    /* H = 2 (diag(Q, U) + A^T W A),  g = -2 A^T W tau_s,  c0 = tau_s^T W tau_s */
+    /*
+     * eq. (42) with s = tau_s - A z from eq. (43):  J = z^T diag(Q, U) z + (tau_s - A z)^T W (tau_s - A z)
+     *   = 1/2 z^T H z + g^T z + c0,  H = 2 (diag(Q, U) + A^T W A),  g = -2 A^T W tau_s,  c0 = tau_s^T W tau_s
+     */
     for (i = 0; i < n; ++i) {
         dp_real_t gi = DP_R(0.0);
         for (j = 0; j <= i; ++j) {
@@ -899,7 +904,7 @@ void dp_alloc_tau(const dp_alloc_cfg_t *cfg, const dp_real_t *f_N, const dp_real
     }
 }
 
-/* Cost of the QP at z, in the direct form sum Q z_f^2 + sum U dalpha^2 + sum W (tau_s - A z)^2 (no cancellation). */
+/* eq. (42) at z with s = tau_s - A z: sum Q z_f^2 + sum U dalpha^2 + sum W s^2 (direct form: no cancellation). */
 static dp_real_t al_cost(const dp_alloc_t *self, const dp_real_t *z)
 {
     const dp_alloc_qp_t *qp = &self->qp;

@@ -11,14 +11,13 @@ The second half tests dp_alloc_init / dp_alloc_solve behaviour on the reference 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from dataclasses import dataclass, field
+from pathlib import Path
 from types import ModuleType
 from typing import Any
 
 import numpy as np
 import pytest
-
 from holdfast_sil import config as hf_config
 
 DP_OK, DP_ERR_INVAL, DP_ERR_NANINF = 0, -1, -2
@@ -337,7 +336,7 @@ def limit_violations(core: ModuleType, cfg: dict[str, Any], f0: np.ndarray, alph
     return out
 
 
-# ---- API tests --------------------------------------------------------------------------------------------------------
+# ---- API tests ------------------------------------------------------------------------------------------------------
 
 
 def test_reference_init_and_qp_shape(core: ModuleType) -> None:

@@ -94,7 +94,7 @@ def test_each_size_reference_weights(core_d: ModuleType, n_thr: int) -> None:
     for _ in range(60):
         c = random_case(rng, n_thr=n_thr)
         c.cfg.update({"Q": [ref["Q"][0]] * n_thr, "U": [ref["U"][0]] * n_thr, "W": list(ref["W"]), "max_iter": 64})
-        a, s, f0, al0 = run_case(core_d, c)
+        a, s, _, _ = run_case(core_d, c)
         assert s.status == DP_OK
         qp = read_qp(a)
         cr = qp.cost(ref_solve(qp))

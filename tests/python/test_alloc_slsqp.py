@@ -23,7 +23,15 @@ from types import ModuleType
 
 import numpy as np
 from scipy.optimize import minimize
-from test_alloc_cases import DP_OK, KINDS, random_case, read_qp, reference_cfg, run_case, wrap_pi
+from test_alloc_cases import (
+    DP_OK,
+    KINDS,
+    random_case,
+    read_qp,
+    reference_cfg,
+    run_case,
+    wrap_pi,
+)
 
 
 def b_scaled(cfg: dict, alpha: np.ndarray) -> np.ndarray:
