@@ -69,7 +69,7 @@ $(CROSS_DIR)/$(1)/libholdfast_core.a: $$(CROSS_OBJ_$(1))
 
 $(CROSS_DIR)/$(1)/node/%.o: $(CROSS_NODE_DIR)/%.c $(CORE_HDR) $$(wildcard $(CROSS_NODE_DIR)/*.h)
 	@mkdir -p $$(@D)
-	$$(if $$(NODE_GEN_DEPS),@$$(MAKE) --no-print-directory $$(NODE_GEN_DEPS))
+	$$(if $$(NODE_GEN_DEPS),@$$(MAKE) -s --no-print-directory $$(NODE_GEN_DEPS))
 	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) $$(CROSS_NODE_INC) -c $$< -o $$@
 
 $(CROSS_DIR)/$(1)/libholdfast_node.a: $$(patsubst $(CROSS_NODE_DIR)/%.c,$(CROSS_DIR)/$(1)/node/%.o,$$(CROSS_NODE_SRC))
@@ -86,7 +86,7 @@ $(CROSS_DIR)/$(1)/port/dp_cal_S.o: $(PORT_CM_DIR)/dp_cal.S
 
 $(CROSS_DIR)/$(1)/port/dp_sizes.o: $(PORT_CM_DIR)/dp_sizes.c $(CORE_HDR) $$(wildcard $(CROSS_NODE_DIR)/*.h)
 	@mkdir -p $$(@D)
-	$$(if $$(filter 1,$$(CROSS_HAVE_NODE)),$$(if $$(NODE_GEN_DEPS),@$$(MAKE) --no-print-directory $$(NODE_GEN_DEPS)))
+	$$(if $$(filter 1,$$(CROSS_HAVE_NODE)),$$(if $$(NODE_GEN_DEPS),@$$(MAKE) -s --no-print-directory $$(NODE_GEN_DEPS)))
 	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) -I$(PORT_CM_DIR) $$(CROSS_NODE_INC) \
 	  -DDP_HAVE_NODE=$$(CROSS_HAVE_NODE) -c $$< -o $$@
 
@@ -118,6 +118,20 @@ $(CROSS_DIR)/$(1)/selftest.elf: $$(CROSS_PORT_OBJ_$(1)) $(CROSS_DIR)/$(1)/port/d
 	  $$(filter %.o %.a,$$^) $(CROSS_LDLIBS) -o $$@
 
 # (recursive: the node library joins once mk/node.mk has defined NODE_SRC)
+# the node as a board links it (only once mk/node.mk has defined NODE_SRC; see node_main.c)
+$(CROSS_DIR)/$(1)/port/node_main.o: $(PORT_CM_DIR)/node_main.c $(PORT_CM_HDR) $(CORE_HDR) $$(wildcard $(CROSS_NODE_DIR)/*.h)
+	@mkdir -p $$(@D)
+	$$(if $$(NODE_GEN_DEPS),@$$(MAKE) -s --no-print-directory $$(NODE_GEN_DEPS))
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_CFLAGS) -I$(PORT_CM_DIR) $$(CROSS_NODE_INC) -c $$< -o $$@
+
+$(CROSS_DIR)/$(1)/node.elf: $$(CROSS_PORT_OBJ_$(1)) $(CROSS_DIR)/$(1)/port/dp_board_qemu.o \
+                            $(CROSS_DIR)/$(1)/port/node_main.o $(CROSS_DIR)/$(1)/libholdfast_core.a \
+                            $(PORT_CM_DIR)/mps2.ld $(PORT_CM_DIR)/cortex-m.ld
+	$(MAKE) -s --no-print-directory $(CROSS_DIR)/$(1)/libholdfast_node.a
+	$(CROSS_CC) $(CROSS_ARCH_$(1)) $(CROSS_LDFLAGS) -T mps2.ld -Wl,-Map=$$(@:.elf=.map) \
+	  $$(filter %.o,$$^) $(CROSS_DIR)/$(1)/libholdfast_node.a $(CROSS_DIR)/$(1)/libholdfast_core.a \
+	  $(CROSS_LDLIBS) -o $$@
+
 CROSS_LIBS_$(1) = $(CROSS_DIR)/$(1)/libholdfast_core.a $$(if $$(filter 1,$$(CROSS_HAVE_NODE)),$(CROSS_DIR)/$(1)/libholdfast_node.a)
 CROSS_ALL_$(1) := $(CROSS_DIR)/$(1)/libholdfast_core.a $(CROSS_DIR)/$(1)/replay.elf $(CROSS_DIR)/$(1)/replay-dwt.elf \
                   $(CROSS_DIR)/$(1)/selftest.elf $(CROSS_DIR)/$(1)/port/dp_sizes.o
@@ -135,7 +149,7 @@ $(CROSS_DIR)/dp_replay_state.c: $(CORE_HDR) $(WCET_TOOLS)/state.py | deps
 
 cross: $(CROSS_ALL)
 	$(if $(filter 1,$(CROSS_HAVE_NODE)),@$(MAKE) --no-print-directory \
-	  $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/libholdfast_node.a))
+	  $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/libholdfast_node.a $(CROSS_DIR)/$(t)/node.elf))
 
 # The configuration crosses from host to target as raw bytes: every field's offset must agree (generated check).
 $(CROSS_DIR)/layout_check.c: $(PY_EXT) $(WCET_TOOLS)/layout.py
@@ -147,8 +161,10 @@ $(CROSS_DIR)/%/layout_check.o: $(CROSS_DIR)/layout_check.c $(CORE_HDR)
 
 cross-check: cross $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/layout_check.o) | deps
 	$(PY) $(WCET_TOOLS)/symcheck.py $(foreach t,$(CROSS_TARGETS),$(CROSS_LIBS_$(t)) $(CROSS_DIR)/$(t)/replay.elf \
-	  $(CROSS_DIR)/$(t)/replay-dwt.elf)
+	  $(CROSS_DIR)/$(t)/replay-dwt.elf $(if $(filter 1,$(CROSS_HAVE_NODE)),$(CROSS_DIR)/$(t)/node.elf))
 	$(PY) $(WCET_TOOLS)/stack.py --ci-dir $(CROSS_DIR)/cm4f --root dp_ctrl_step --budget $(WCET_TOOLS)/budget.toml
+	$(if $(filter 1,$(CROSS_HAVE_NODE)),$(PY) $(WCET_TOOLS)/stack.py --ci-dir $(CROSS_DIR)/cm4f --root dp_node_tick \
+	  --elf $(CROSS_DIR)/cm4f/node.elf)
 
 wcet-selftest: $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/selftest.elf) | deps
 	@set -e; for t in $(CROSS_TARGETS); do \

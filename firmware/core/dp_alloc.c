@@ -987,15 +987,17 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
 
     if (!dp_all_finite(tau_c_N, DP_DOF)) {
         /*
-         * Rejected demand (D-ALLOC-6): each available thruster ramps toward zero at its fall rate (not below
-         * f_min), unavailable ones stop, azimuths hold. f_prev follows the emitted command (the next step's rate
-         * limits refer to it); the QP, warm start, alpha_prev and solve counters are untouched.
+         * Rejected demand (D-ALLOC-6): each available thruster ramps toward zero at its fall rate, not below
+         * f_min (one already below f_min, i.e. at 0 after an outage, stays), unavailable ones stop, azimuths
+         * hold. f_prev follows the emitted command (the next step's rate limits refer to it); the QP, warm
+         * start, alpha_prev and solve counters are untouched.
          */
         for (i = 0; i < nt; ++i) {
             const dp_thruster_cfg_t *t = &self->cfg.thr[i];
-            f_cmd_N[i] = al_avail(used, i)
-                             ? al_max(t->f_min_N, self->f_prev_N[i] - t->df_dn_N_s * self->cfg.dt_s)
-                             : DP_R(0.0);
+            const dp_real_t f0 = self->f_prev_N[i];
+            /* f = max(f0 - df_dn dt, min(f0, f_min)) */
+            f_cmd_N[i] = al_avail(used, i) ? al_max(f0 - t->df_dn_N_s * self->cfg.dt_s, al_min(f0, t->f_min_N))
+                                           : DP_R(0.0);
             alpha_cmd_rad[i] = self->alpha_prev_rad[i];
             self->f_prev_N[i] = f_cmd_N[i];
         }

@@ -27,8 +27,8 @@ CORE = REPO / "firmware" / "core"
 BUILD = Path(os.environ.get("HOLDFAST_BUILD", REPO / "build"))
 GEN_CFG = BUILD / "gen" / "dp_default_cfg.c"
 
-#: public headers exposed to Python, in include order
-HEADERS = ["dp_ctrl.h"]
+#: public headers exposed to Python, in include order (dp_math.h: the vector tests call the helpers directly)
+HEADERS = ["dp_ctrl.h", "dp_math.h"]
 #: extra cdef text appended by other layers (e.g. the node) via extra_modules()
 CDEF_EXTRA = """
 """
@@ -44,6 +44,14 @@ def preprocess(header: Path, defines: list[str], include_dirs: list[Path]) -> st
         return subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
 
 
+def preprocess_headers(headers: list[str], defines: list[str], include_dirs: list[Path]) -> str:
+    """Preprocess several headers as one translation unit (include guards drop the shared declarations)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        wrapper = Path(tmp, "hf_cdef.h")
+        wrapper.write_text("".join(f'#include "{h}"\n' for h in headers))
+        return preprocess(wrapper, defines, include_dirs)
+
+
 def ensure_gen_cfg() -> None:
     if not GEN_CFG.exists():
         subprocess.run([sys.executable, str(REPO / "tools" / "gen_config.py"), str(REPO / "config" / "holdfast.toml"),
@@ -56,7 +64,7 @@ def build(variant: str) -> Path:
     defines = ["-DDP_REAL_DOUBLE=1"] if double else ["-DDP_REAL_DOUBLE=0"]
     ensure_gen_cfg()
     ffi = cffi.FFI()
-    cdef = "".join(preprocess(CORE / h, defines, [CORE]) for h in HEADERS)
+    cdef = preprocess_headers(HEADERS, defines, [CORE])
     ffi.cdef(cdef + CDEF_EXTRA)
     sources = sorted(str(p) for p in CORE.glob("*.c")) + [str(GEN_CFG)]
     ffi.set_source(

@@ -77,6 +77,11 @@ def test_outage_and_return_with_f_min(core: ModuleType) -> None:
     tau = [8e4, 0.0, 0.0]
     s = solve(core, a, tau, 0b1101)
     assert s.f[1] == 0.0
+    f_before = s.f.copy()
+    s = solve(core, a, [math.nan, 0.0, 0.0], 0xF)  # rejected demand: ramp toward 0, never up to f_min
+    dt = dtype_of(core)
+    assert s.status == -2 and s.f[1] == 0.0
+    np.testing.assert_array_equal(s.f[[0, 2, 3]], f_before[[0, 2, 3]] - dt(dt(10e3) * dt(0.1)))
     s = solve(core, a, tau, 0xF)
     assert s.f[1] == dtype_of(core)(5.0e3)
     for _ in range(50):

@@ -255,7 +255,7 @@ def conformance(target: Replay, host: dict[str, Any], tol: Tolerance) -> dict[st
         t = getattr(target, name)
         mism = np.flatnonzero(t != host[name])
         discrete[name] = len(mism)
-        bad_steps.update(mism.tolist() if name == "status" else [])
+        bad_steps.update(mism.tolist())
     return {"steps": n, "failed_steps": len(bad_steps), "first_failed": sorted(bad_steps)[:10],
             "fields": worst, "discrete_mismatches": discrete, "rtol": tol.rtol, "atol": tol.atol}
 
@@ -266,13 +266,25 @@ def main() -> int:
     ap.add_argument("--elf", type=Path, default=Path("build/cross/cm4f/replay.elf"))
     ap.add_argument("--machine", default="mps2-an386")
     ap.add_argument("--shift", type=int, default=10)
+    ap.add_argument("--from-board", type=Path, metavar="OUT.hfrpl",
+                    help="do not run QEMU: read the replay file a board wrote (replay-dwt.elf under a debug probe "
+                         "with semihosting), counts in DWT cycles")
     a = ap.parse_args()
     r = rec.read(a.recording)
-    t = run_target(a.elf, a.machine, a.shift, a.recording)
+    if a.from_board:
+        t = parse(a.from_board.read_bytes(), None)
+    else:
+        t = run_target(a.elf, a.machine, a.shift, a.recording)
     h = run_host(r)
-    c = conformance(t, h, Tolerance(1e-4, {k: 1e-3 for k in REAL_FIELDS}))
-    print(f"{len(t.step)} steps: max {t.step.max()} median {int(np.median(t.step))} {t.counter.unit}; "
-          f"stack max {t.stack.max()} bytes; conformance: {c['failed_steps']} steps outside tolerance")
+    c = conformance(t, h, Tolerance(1e-4, {"f_cmd_N": 65.0, "alpha_cmd_rad": 1e-4 * math.pi, "tau_c": 150.0,
+                                           "d_hat": 150.0, "chi": 1e-5, "s_v": 1e-5}))
+    print(f"{len(t.step)} steps: max {t.step.max()} p99 {np.percentile(t.step, 99):.0f} median "
+          f"{np.median(t.step):.0f} {t.counter.unit}; stack max {t.stack.max()} bytes")
+    for name in PHASES:
+        print(f"  {name:15s} max {t.phases[name].max():7d} {t.counter.unit}")
+    print(f"conformance with the host float32 build: {c['failed_steps']} of {c['steps']} steps outside tolerance "
+          f"(a free-running recording may diverge after a sliding-mode sign flip; make_sync() gives the per-step "
+          f"check)")
     return 0
 
 

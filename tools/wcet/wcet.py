@@ -58,7 +58,8 @@ class Run:
     case: inputs.Case
     target: str
     rp: replay.Replay
-    conf: dict[str, Any] | None
+    conf: dict[str, Any] | None       # one step at a time from the host's state (SYNC records)
+    free: dict[str, Any] | None       # free-running trajectories (informational: sliding-mode divergence)
 
 
 def stats(x: np.ndarray) -> dict[str, float]:
@@ -70,11 +71,11 @@ def stats(x: np.ndarray) -> dict[str, float]:
 def tolerance(budget: dict[str, Any], ctrl_cfg: dict[str, Any]) -> replay.Tolerance:
     """Per-field absolute tolerances scaled by the case's own full scale (thrust, tau_ref, ...)."""
     c = budget["conformance"]
-    fs = float(c["full_scale_frac"])
     f_ref = float(ctrl_cfg["alloc"]["f_ref_N"])
     tau_ref = f_ref * float(ctrl_cfg["alloc"]["l_ref_m"])
     return replay.Tolerance(float(c["rtol"]), {
-        "f_cmd_N": fs * f_ref, "alpha_cmd_rad": fs * math.pi, "tau_c": fs * tau_ref, "d_hat": fs * tau_ref,
+        "f_cmd_N": float(c["f_cmd_fs"]) * f_ref, "alpha_cmd_rad": float(c["alpha_cmd_fs"]) * math.pi,
+        "tau_c": float(c["tau_c_fs"]) * tau_ref, "d_hat": float(c["d_hat_fs"]) * tau_ref,
         "chi": float(c["chi_atol"]), "s_v": float(c["s_v_atol"])})
 
 
@@ -91,16 +92,25 @@ class Campaign:
     def replay_case(self, case: inputs.Case, conform: bool = True) -> list[Run]:
         path = self.rec_dir / (case.name.replace(":", "_").replace("/", "_") + ".hfrec")
         rec.write(path, case.n_thr, case.records, case.cfg, rec.SOURCE_FLOAT)
-        host = replay.run_host(rec.read(path)) if conform else None
+        tol = tolerance(self.budget, case.ctrl_cfg)
+        host_free = replay.run_host(rec.read(path)) if conform else None
+        spath = path.with_suffix(".sync.hfrec")
+        host_sync = None
+        if conform:
+            replay.make_sync(rec.read(path), spath)
+            host_sync = replay.run_host(rec.read(spath))
         runs = []
         for t in self.a.targets:
+            elf = self.a.cross_dir / t / "replay.elf"
             t0 = time.perf_counter()
-            rp = replay.run_target(self.a.cross_dir / t / "replay.elf", MACHINES[t], self.a.shift, path)
+            rp = replay.run_target(elf, MACHINES[t], self.a.shift, path)
+            rps = replay.run_target(elf, MACHINES[t], self.a.shift, spath) if conform else None
             self.t_qemu += time.perf_counter() - t0
             if len(rp.step) != case.n_steps:
                 raise replay.ReplayError(f"{case.name}: {len(rp.step)} steps replayed, {case.n_steps} recorded")
-            conf = replay.conformance(rp, host, tolerance(self.budget, case.ctrl_cfg)) if host else None
-            runs.append(Run(case, t, rp, conf))
+            conf = replay.conformance(rps, host_sync, tol) if rps is not None and host_sync else None
+            free = replay.conformance(rp, host_free, tol) if host_free else None
+            runs.append(Run(case, t, rp, conf, free))
         self.runs.extend(runs)
         return runs
 
@@ -285,9 +295,16 @@ def markdown(rep: dict[str, Any]) -> str:
     L.append("## Conformance (target vs host float32)")
     L.append("")
     cf = rep["conformance"]
-    L.append(f"{cf['steps']} steps compared, {cf['failed_steps']} outside tolerance; status/flags/iteration "
+    L.append(f"One step at a time from the host's state (SYNC records), targets {cf['targets_checked']}: "
+             f"{cf['steps']} steps compared, {cf['failed_steps']} outside tolerance; status/flags/iteration "
              f"mismatches: {cf['discrete_mismatches']}. Tolerance: |target - host| <= atol + {cf['rtol']} |host|, "
-             f"atol = {cf['full_scale_frac']} of full scale (thrust f_ref, tau_ref, pi) and {cf['abs']}.")
+             f"atol per field ('_fs': fraction of full scale f_ref, tau_ref = (f_ref, f_ref, f_ref l_ref), pi): "
+             f"{cf['atol']}.")
+    L.append("")
+    fr = cf["free_running"]
+    L.append(f"Free-running (each build on its own trajectory, informational): {fr['steps_outside_tolerance']} of "
+             f"{fr['steps']} steps outside the same tolerance; diverged cases (first step): "
+             + (", ".join(f"{k} ({v['first_step']})" for k, v in fr["cases_diverged"].items()) or "none") + ".")
     L.append("")
     L.append("| field | max abs diff | max diff / tolerance |")
     L.append("|---|---:|---:|")
@@ -391,16 +408,21 @@ def main() -> int:
     confs = [r.conf for r in c.runs if r.target == a.targets[0] and r.conf is not None]
     cf: dict[str, Any] = {"steps": sum(x["steps"] for x in confs), "failed_steps": sum(x["failed_steps"] for x in confs),
                           "rtol": budget["conformance"]["rtol"],
-                          "full_scale_frac": budget["conformance"]["full_scale_frac"],
-                          "abs": {"chi": budget["conformance"]["chi_atol"], "s_v": budget["conformance"]["s_v_atol"]},
+                          "atol": {k: v for k, v in budget["conformance"].items() if k != "rtol"},
                           "discrete_mismatches": {k: sum(x["discrete_mismatches"][k] for x in confs)
                                                   for k in ("status", "flags", "alloc_iter")},
                           "fields": {}}
     for k in replay.REAL_FIELDS:
         cf["fields"][k] = {"max_abs_diff": max(x["fields"][k]["max_abs_diff"] for x in confs),
                            "max_diff_over_tolerance": max(x["fields"][k]["max_diff_over_tolerance"] for x in confs)}
-    cf["per_case_failed"] = {r.case.name: r.conf["failed_steps"] for r in c.runs
-                             if r.target == a.targets[0] and r.conf and r.conf["failed_steps"]}
+    cf["per_case_failed"] = {f"{r.case.name} [{r.target}]": r.conf["failed_steps"] for r in c.runs
+                             if r.conf and r.conf["failed_steps"]}
+    frees = [r for r in c.runs if r.target == a.targets[0] and r.free is not None]
+    cf["free_running"] = {"steps": sum(r.free["steps"] for r in frees),
+                          "steps_outside_tolerance": sum(r.free["failed_steps"] for r in frees),
+                          "cases_diverged": {r.case.name: {"first_step": r.free["first_failed"][0],
+                                                           "steps": r.free["failed_steps"]}
+                                             for r in frees if r.free["failed_steps"]}}
     # the M7 image must agree too
     cf["targets_checked"] = sorted({r.target for r in c.runs if r.conf is not None})
     cf["failed_steps_all_targets"] = sum(r.conf["failed_steps"] for r in c.runs if r.conf is not None)

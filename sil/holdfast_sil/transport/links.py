@@ -436,10 +436,17 @@ class DaemonLink(ControllerLink):
                  plan: WirePlan | None = None, datum: tuple[float, float] = DEFAULT_DATUM, gcs: str | None = None,
                  cmd_timeout_s: float = 0.5, engage: bool = True, node_params: dict[str, float] | None = None,
                  f_max_N: Sequence[float] | None = None, start_timeout_s: float = 60.0,
-                 engage_timeout_s: float = 30.0, extra_args: Sequence[str] = ()) -> None:
+                 engage_timeout_s: float = 30.0, extra_args: Sequence[str] = (), check_config: bool = True) -> None:
         self.core = load_core(variant)
         self.n_thr = n_thr
         self.dt_s = float(ctrl_cfg["dt_s"])
+        if check_config:
+            differ = config_differences(ctrl_cfg)
+            if differ:
+                raise LinkError("the node process runs its built-in configuration (config/holdfast.toml), but this "
+                                "run's controller configuration differs in " + ", ".join(differ[:8]) +
+                                ("..." if len(differ) > 8 else "") + ": pass them as node_params (parameters) "
+                                "or check_config=False")
         self.ffi = self.core.ffi
         self.last_in = self.ffi.new("dp_ctrl_in_t *")
         self.last_out = self.ffi.new("dp_ctrl_out_t *")
@@ -636,6 +643,21 @@ class DaemonLink(ControllerLink):
             if getattr(self, "_log", None) is not None:
                 self._log.close()
             self.tmp.cleanup()
+
+
+def config_differences(ctrl_cfg: dict[str, Any]) -> list[str]:
+    """Paths where ctrl_cfg differs from the built-in configuration (config/holdfast.toml)."""
+    from .. import config as cfgmod
+    ref = dict(cfgmod.flatten(cfgmod.load()))
+    out = []
+    for path, value in cfgmod.flatten(ctrl_cfg):
+        r = ref.get(path)
+        if isinstance(value, float) and isinstance(r, float):
+            if abs(value - r) > 1e-9 * max(1.0, abs(r)):
+                out.append(path)
+        elif value != r:
+            out.append(path)
+    return out
 
 
 def _gcs_peer(conn: str) -> tuple[str, int]:

@@ -1,0 +1,284 @@
+"""The shared reference vectors (tests/vectors, written by tests/ref/reference.py) checked through the cffi
+modules, in both arithmetic variants: sgn^r and its slope, wrap-to-pi, the SMDO/ADO sequences (eqs. 7, 8, 16), the
+ADS sequences (eq. 29) and the control laws (eqs. 25-34, 46, 47, every phi_dot / Theta mode, both NITSM signs).
+
+Tolerances are the C tests' (tests/c/test_*.c): the double build must agree to about 1e-10 relative, the float
+build to about 2e-5 of each quantity's scale. A last test compares the NITSM growth rate of the compiled law in a
+1-DOF loop with the eigenvalue of the independent linearisation (tests/ref/nitsm_linear.py, D-NITSM-1).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+VEC = REPO / "tests" / "vectors"
+sys.path.insert(0, str(REPO / "tests" / "ref"))
+import nitsm_linear  # noqa: E402
+import reference  # noqa: E402
+
+
+def is_double(core: ModuleType) -> bool:
+    return core.ffi.sizeof("dp_real_t") == 8
+
+
+def real_max(core: ModuleType) -> float:
+    return float(np.finfo(np.float64 if is_double(core) else np.float32).max)
+
+
+def tol(core: ModuleType, double: float, single: float) -> float:
+    return double if is_double(core) else single
+
+
+def load(name: str) -> tuple[dict[str, np.ndarray], dict[str, int], np.ndarray]:
+    params, cols, rows = reference.parse((VEC / name).read_text())
+    return params, {c: i for i, c in enumerate(cols)}, rows
+
+
+def v3(row: np.ndarray, cols: dict[str, int], name: str) -> list[float]:
+    i = cols[name + "0"]
+    return [float(x) for x in row[i:i + 3]]
+
+
+def vec(core: ModuleType, x) -> object:
+    return core.ffi.new("dp_real_t[3]", [float(v) for v in x])
+
+
+def arr(c_arr) -> np.ndarray:
+    return np.array([c_arr[0], c_arr[1], c_arr[2]], dtype=np.float64)
+
+
+def model(core: ModuleType, params: dict[str, np.ndarray], with_d: bool = True):
+    m = core.ffi.new("dp_model_t *")
+    M = params["M"].reshape(3, 3)
+    D = params["D"].reshape(3, 3) if with_d and "D" in params else np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            m.M[i][j] = float(M[i, j])
+            m.D[i][j] = float(D[i, j])
+    assert core.lib.dp_model_init(m) == core.lib.DP_OK
+    return m
+
+
+# ---- math ----------------------------------------------------------------------------------------------------
+
+
+def test_sgnr_vectors(core: ModuleType) -> None:
+    _, c, rows = load("sgnr.txt")
+    rtol, atol = tol(core, 1e-13, 2e-6), tol(core, 1e-300, 1e-37)
+    mx = real_max(core)
+    for row in rows:
+        x, r, d = row[c["x"]], row[c["r"]], row[c["delta"]]
+        got = core.lib.dp_sgnr(x, r)
+        assert abs(got - row[c["sgnr"]]) <= atol + rtol * abs(row[c["sgnr"]]), (x, r)
+        want = row[c["slope"]]
+        got = core.lib.dp_sgnr_slope(x, r, d)
+        if want > mx:
+            assert got == mx, (x, r, d)
+        else:
+            assert abs(got - want) <= atol + rtol * abs(want), (x, r, d, got, want)
+
+
+def test_wrap_vectors(core: ModuleType) -> None:
+    _, c, rows = load("wrap_pi.txt")
+    pi = float(np.float64(math.pi) if is_double(core) else np.float32(math.pi))
+    exact_max, atol, xtol = (1e12, 1e-14, 1e-22) if is_double(core) else (4e5, 2e-6, 0.0)
+    for row in rows:
+        x = row[c["x"]]
+        got = core.lib.dp_wrap_pi(x)
+        assert -pi <= got < pi, x
+        if abs(x) <= exact_max:
+            d = math.remainder(got - row[c["wrap"]], 2 * math.pi)
+            assert abs(d) <= atol + xtol * abs(x), (x, got, row[c["wrap"]])
+
+
+# ---- observers -----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["obs_smdo.txt", "obs_ado.txt", "obs_ado_clamp.txt"])
+def test_observer_vectors(core: ModuleType, name: str) -> None:
+    p, c, rows = load(name)
+    ffi, lib = core.ffi, core.lib
+    m = model(core, p)
+    cfg = ffi.new("dp_obs_cfg_t *")
+    cfg.kind = int(p["kind"][0])
+    for k in ("L_d", "eps0", "K0", "L_hat0", "L_hat_max"):
+        setattr(cfg, k, [float(v) for v in p[k]])
+    cfg.r = float(p["r"][0])
+    obs = ffi.new("dp_obs_t *")
+    assert lib.dp_obs_init(obs, cfg, m) == lib.DP_OK
+    dt = float(p["dt"][0])
+    scale = {n: max(np.abs(rows[:, c[n + "0"]:c[n + "0"] + 3]).max(), 1.0) for n in ("d_hat", "xi_next", "L_hat_next")}
+    rtol = tol(core, 1e-9, 1e-4)
+    s, d = ffi.new("dp_real_t[3]"), ffi.new("dp_real_t[3]")
+    n_clamped = 0
+    # step check, state re-synchronised to the reference before every step
+    for row in rows:
+        nu, tau = vec(core, v3(row, c, "nu")), vec(core, v3(row, c, "tau_T"))
+        obs.xi = v3(row, c, "xi")
+        obs.L_hat = v3(row, c, "L_hat")
+        lib.dp_obs_output(obs, nu, s, d)
+        lib.dp_obs_update(obs, nu, tau, dt)
+        ref_s = np.array(v3(row, c, "s_do"))
+        mask = np.abs(ref_s) >= 1e-6  # a chattering s_do within rounding of 0 may take either sign
+        assert np.all(np.abs(arr(s) - ref_s) <= rtol * scale["xi_next"])
+        assert np.all((np.abs(arr(d) - v3(row, c, "d_hat")) <= rtol * scale["d_hat"])[mask])
+        assert np.all((np.abs(arr(obs.xi) - v3(row, c, "xi_next")) <= rtol * scale["xi_next"])[mask])
+        assert np.all((np.abs(arr(obs.L_hat) - v3(row, c, "L_hat_next")) <= rtol * scale["L_hat_next"])[mask])
+        n_clamped += int(row[c["clamped"]])
+    assert obs.n_lhat_clamped == n_clamped
+    # free run from xi = 0
+    assert lib.dp_obs_init(obs, cfg, m) == lib.DP_OK
+    got = []
+    for row in rows:
+        nu, tau = vec(core, v3(row, c, "nu")), vec(core, v3(row, c, "tau_T"))
+        lib.dp_obs_output(obs, nu, s, d)
+        lib.dp_obs_update(obs, nu, tau, dt)
+        got.append(arr(d))
+    got_a = np.array(got)
+    ref = rows[:, c["d_hat0"]:c["d_hat0"] + 3]
+    if is_double(core):
+        assert np.abs(got_a - ref).max() <= 1e-7 * scale["d_hat"]
+    else:
+        assert np.all(np.abs(got_a[-50:].mean(0) - ref[-50:].mean(0))
+                      <= 0.05 * np.abs(ref[-50:].mean(0)) + 0.02 * scale["d_hat"])
+
+
+# ---- ADS -----------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["ads.txt", "ads_clamp.txt"])
+def test_ads_vectors(core: ModuleType, name: str) -> None:
+    p, c, rows = load(name)
+    ffi, lib = core.ffi, core.lib
+    m = model(core, p, with_d=False)
+    cfg = ffi.new("dp_ads_cfg_t *")
+    cfg.enable = 1
+    cfg.K_chi = [float(v) for v in p["K_chi"]]
+    cfg.chi_max = [float(v) for v in p["chi_max"]]
+    ads = ffi.new("dp_ads_t *")
+    assert lib.dp_ads_init(ads, cfg, m) == lib.DP_OK
+    dt = float(p["dt"][0])
+    scale = np.abs(rows[:, c["chi_next0"]:c["chi_next0"] + 3]).max()
+    rtol = tol(core, 1e-12, 1e-5)
+    for row in rows:
+        ads.chi = v3(row, c, "chi")
+        before = ads.n_clamped
+        lib.dp_ads_update(ads, vec(core, v3(row, c, "tau_T")), vec(core, v3(row, c, "tau_c")), dt)
+        assert np.all(np.abs(arr(ads.chi) - v3(row, c, "chi_next")) <= rtol * scale)
+        assert ads.n_clamped - before == int(row[c["clamped"]])
+    lib.dp_ads_reset(ads)
+    for row in rows:
+        lib.dp_ads_update(ads, vec(core, v3(row, c, "tau_T")), vec(core, v3(row, c, "tau_c")), dt)
+        assert np.all(np.abs(arr(ads.chi) - v3(row, c, "chi_next")) <= 10 * rtol * scale)
+
+
+# ---- control laws --------------------------------------------------------------------------------------------
+
+LAW_IN = ["eta", "nu", "eta_d", "eta_d_dot", "eta_d_ddot", "s_do", "d_hat", "chi", "tau_T"]
+LAW_SIG = ["e_eta", "phi", "phi_dot", "e_v", "e_v_tilde", "s_v", "theta", "tau0", "tau1", "tau_c", "e_v_dot"]
+LAW_ST = ["int_sgn", "phi_prev", "phi_dot_filt", "tau_s", "nitsm_int"]
+
+
+def law_cfg(core: ModuleType, p: dict[str, np.ndarray]):
+    cfg = core.ffi.new("dp_law_cfg_t *")
+    names = {"k1": "nitsm_k1", "k2": "nitsm_k2", "k3": "nitsm_k3", "k4": "nitsm_k4"}
+    for k in ("K1", "eps1", "lambda", "K2", "eps2", "K_chi", "phidot_delta", "theta_delta", "k1", "k2", "k3", "k4",
+              "tau_max", "int_max"):
+        setattr(cfg, names.get(k, k), [float(v) for v in p[k]])
+    for k in ("r1", "rho", "r2", "phidot_tau_s"):
+        setattr(cfg, k, float(p[k][0]))
+    return cfg
+
+
+def test_law_vectors(core: ModuleType) -> None:
+    p, c, rows = load("law.txt")
+    ffi, lib = core.ffi, core.lib
+    m = model(core, p)
+    cfg = law_cfg(core, p)
+    law = ffi.new("dp_law_t *")
+    sig = ffi.new("dp_law_signals_t *")
+    rtol = tol(core, 1e-10, 2e-5)
+    D = p["D"].reshape(3, 3)
+    lam = p["lambda"]
+    for n_row, row in enumerate(rows):
+        cfg.kind, cfg.phidot_mode = int(row[c["kind"]]), int(row[c["phidot_mode"]])
+        cfg.theta_mode, cfg.nitsm_sign = int(row[c["theta_mode"]]), int(row[c["nitsm_sign"]])
+        assert lib.dp_law_init(law, cfg, m) == lib.DP_OK
+        law.have_prev = int(row[c["have_prev"]])
+        for n in LAW_ST:
+            setattr(law, n, v3(row, c, n))
+        ins = [vec(core, v3(row, c, n)) for n in LAW_IN]
+        dt = float(row[c["dt"]])
+        lib.dp_law_compute(law, *ins, dt, sig)
+        # scales (see tests/c/test_law.c): forces judged against the terms they are summed from; Theta against
+        # the sensitivity of 1/(3 s) (or s/(3 delta^2)) to the rounding of s_v
+        ref = {n: np.array(v3(row, c, n)) for n in LAW_SIG}
+        nu, d_hat, s_do = (np.array(v3(row, c, n)) for n in ("nu", "d_hat", "s_do"))
+        psi = float(ins[0][2])
+        J = reference.rot(psi)
+        q = float(ref["e_eta"] @ (J @ ref["e_v"]))
+        s_scale = np.abs(ref["e_v_tilde"]) + np.abs(lam * np.array(v3(row, c, "int_sgn"))) + np.abs(s_do) + 1.0
+        inside = (cfg.theta_mode == 1) & (np.abs(ref["s_v"]) < p["theta_delta"])
+        deriv = np.where(inside, 1.0 / (3.0 * p["theta_delta"] ** 2), 1.0 / (3.0 * ref["s_v"] ** 2 + 1e-300))
+        tscale = np.ones(3) if cfg.theta_mode == 2 else s_scale * deriv + 1.0
+        fscale = (np.abs(ref["tau0"]) + np.abs(ref["tau1"]) + np.abs(D) @ np.abs(nu) + np.abs(d_hat) + 1.0
+                  + tscale * abs(q))
+        for n in LAW_SIG:
+            scale = fscale if n in ("tau0", "tau1", "tau_c") else (tscale if n == "theta" else np.ones(3))
+            got = arr(getattr(sig, n))
+            assert np.all(np.abs(got - ref[n]) <= rtol * (np.abs(ref[n]) + scale)), (n_row, n, got, ref[n])
+        for n in ("tau_clamped", "theta_reg", "phidot_reg"):
+            assert getattr(sig, n) == int(row[c[n]]), (n_row, n)
+        before = law.n_int_clamped
+        lib.dp_law_update(law, sig, dt)
+        for n in LAW_ST:
+            if n in ("phi_prev", "phi_dot_filt") and cfg.phidot_mode != 2:
+                continue
+            want = np.array(v3(row, c, n + "_next"))
+            scale = fscale if n == "tau_s" else np.ones(3)
+            assert np.all(np.abs(arr(getattr(law, n)) - want) <= rtol * (np.abs(want) + scale)), (n_row, n)
+        assert law.n_int_clamped - before == int(row[c["int_clamped"]])
+
+
+def test_nitsm_growth_matches_linearisation(core: ModuleType) -> None:
+    """D-NITSM-1: the compiled NITSM law (printed +k1) grows at the rate of the independent linearisation."""
+    ffi, lib = core.ffi, core.lib
+    p = {"M": np.diag([1.610242e6, 2.18685e6, 4.2522e8]).ravel(), "D": reference.D_PAPER.ravel()}
+    m = model(core, p)
+    lin = nitsm_linear.analyse()
+    for sign, name in ((1, "PRINTED (+k1 sigma)"), (0, "CORRECTED (-k1 sigma)")):
+        g = reference.paper_gains()
+        cfg = law_cfg(core, {**{k: np.atleast_1d(v) for k, v in g.items()}})
+        cfg.kind, cfg.phidot_mode, cfg.theta_mode, cfg.nitsm_sign = 2, 0, 1, sign
+        cfg.eps1, cfg.nitsm_k2 = [0.0] * 3, [0.0] * 3
+        cfg.tau_max, cfg.int_max = [1e12] * 3, [1e12] * 3
+        law = ffi.new("dp_law_t *")
+        assert lib.dp_law_init(law, cfg, m) == lib.DP_OK
+        sig = ffi.new("dp_law_signals_t *")
+        x, u, dt = 0.01, 0.0, 0.1
+        tau_prev = [0.0, 0.0, 0.0]
+        zero = vec(core, [0, 0, 0])
+        sig_abs = []
+        for _ in range(601):
+            lib.dp_law_compute(law, vec(core, [x, 0, 0]), vec(core, [u, 0, 0]), zero, zero, zero, zero, zero, zero,
+                               vec(core, tau_prev), dt, sig)
+            lib.dp_law_update(law, sig, dt)
+            sig_abs.append(abs(sig.s_v[0]))
+            tau_prev = list(arr(sig.tau_c))
+            for _ in range(10):
+                h = dt / 10
+                x += h * u
+                u += h * (tau_prev[0] - reference.D_PAPER[0, 0] * u) / 1.610242e6
+        rate = math.log(sig_abs[600] / sig_abs[200]) / 40.0
+        if sign:
+            assert abs(rate - lin[name]["rate_disc"]) < 0.005, (rate, lin[name])
+            assert lin[name]["max_re_cont"] == pytest.approx(0.1, abs=1e-9)
+        else:
+            assert rate < 0.0 and lin[name]["spectral_radius"] < 1.0
