@@ -58,6 +58,16 @@ def ensure_gen_cfg() -> None:
                         "--c", str(GEN_CFG)], check=True)
 
 
+def install(so: Path) -> Path:
+    """Copy a built module into the package atomically (write + rename): a process that has the old module
+    mapped keeps its inode, a new import sees the complete new file."""
+    target = PKG / so.name
+    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(so.read_bytes())
+    os.replace(tmp, target)
+    return target
+
+
 def build(variant: str) -> Path:
     double = variant == "double"
     name = "_hf_core_d" if double else "_hf_core_f"
@@ -79,9 +89,7 @@ def build(variant: str) -> Path:
     tmp = BUILD / "cffi" / variant
     tmp.mkdir(parents=True, exist_ok=True)
     so = Path(ffi.compile(tmpdir=str(tmp), verbose=False))
-    target = PKG / so.name
-    target.write_bytes(so.read_bytes())
-    return target
+    return install(so)
 
 
 # ---- the DP node (firmware/node/): a third pair of modules, _hf_node_d / _hf_node_f ----------------------------
@@ -133,9 +141,7 @@ def build_node(variant: str) -> Path:
     tmp = BUILD / "cffi" / f"node-{variant}"
     tmp.mkdir(parents=True, exist_ok=True)
     so = Path(ffi.compile(tmpdir=str(tmp), verbose=False))
-    target = PKG / so.name
-    target.write_bytes(so.read_bytes())
-    return target
+    return install(so)
 
 
 def main() -> int:

@@ -9,6 +9,7 @@ build to about 2e-5 of each quantity's scale. A last test compares the NITSM gro
 
 from __future__ import annotations
 
+import importlib
 import math
 import sys
 from pathlib import Path
@@ -20,8 +21,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 VEC = REPO / "tests" / "vectors"
 sys.path.insert(0, str(REPO / "tests" / "ref"))
-import nitsm_linear  # noqa: E402
-import reference  # noqa: E402
+nitsm_linear = importlib.import_module("nitsm_linear")
+reference = importlib.import_module("reference")
 
 
 def is_double(core: ModuleType) -> bool:

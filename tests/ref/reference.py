@@ -350,8 +350,9 @@ def disturbance(t: float) -> np.ndarray:
 def gen_obs(kind: str, M, D, L_hat_max, steps: int, title: str) -> str:
     dt = 0.1
     L_d, eps0, r, K0, L_hat0 = [1.3e4, 0.2e4, 1.0e4], [8.0, 8.0, 8.0], 0.6, [1.5, 1.5, 1.5], [0.0, 0.0, 0.0]
-    p = {k: f32(v) for k, v in dict(M=M, D=D, L_d=L_d, eps0=eps0, r=r, K0=K0, L_hat0=L_hat0,
-                                    L_hat_max=L_hat_max, dt=dt).items()}
+    raw = {"M": M, "D": D, "L_d": L_d, "eps0": eps0, "r": r, "K0": K0, "L_hat0": L_hat0, "L_hat_max": L_hat_max,
+           "dt": dt}
+    p = {k: f32(v) for k, v in raw.items()}
     obs = Observer(kind, p["M"], p["D"], p["L_d"], p["eps0"], p["r"], p["K0"], p["L_hat0"], p["L_hat_max"])
     f = VecFile(f"{kind} observer sequence (eqs. 7, 8, 16), {title}: plant M nu_dot = tau_T - D nu + d(t), "
                 "Euler with 10 substeps; each row one control step")
@@ -364,7 +365,7 @@ def gen_obs(kind: str, M, D, L_hat_max, steps: int, title: str) -> str:
     Mp, Dp = np.asarray(M, float), np.asarray(D, float)
     nu = np.array([0.05, -0.02, 0.001])
     t = 0.0
-    for k in range(steps):
+    for _ in range(steps):
         tau_T = f32(np.array([-4.0e3 + 6.0e3 * math.sin(0.07 * t), 2.0e3 * math.cos(0.13 * t),
                               -1.0e4 + 1.5e4 * math.sin(0.05 * t + 0.3)]) - 0.5 * Dp @ nu)
         nu_in = f32(nu)
@@ -381,7 +382,7 @@ def gen_obs(kind: str, M, D, L_hat_max, steps: int, title: str) -> str:
 
 def gen_ads(M, K_chi, chi_max, steps: int, title: str, seed: int) -> str:
     dt = 0.1
-    p = {k: f32(v) for k, v in dict(M=M, K_chi=K_chi, chi_max=chi_max, dt=dt).items()}
+    p = {k: f32(v) for k, v in {"M": M, "K_chi": K_chi, "chi_max": chi_max, "dt": dt}.items()}
     Minv = np.linalg.inv(p["M"])
     rng = np.random.default_rng(seed)
     f = VecFile(f"ADS sequence (eq. 29), {title}: columns tau_T tau_c chi chi_next clamped")
