@@ -143,6 +143,16 @@ void dp_law_reset(dp_law_t *self)
     dp_vzero(self->nitsm_int);
 }
 
+/* w = -K1 e_eta - eps1 sgn^r1(e_eta) + eta_d_dot (the bracket of eq. 27). 3 pow. */
+static void law_w(const dp_law_cfg_t *cfg, const dp_vec3_t e_eta, const dp_vec3_t eta_d_dot, dp_vec3_t w)
+{
+    int i;
+    for (i = 0; i < DP_DOF; ++i) {
+        /* w = -K1 e_eta - eps1 sgn^r1(e_eta) + eta_d_dot */
+        w[i] = -cfg->K1[i] * e_eta[i] - cfg->eps1[i] * dp_sgnr(e_eta[i], cfg->r1) + eta_d_dot[i];
+    }
+}
+
 /*
  * eq. (27). Cost: 3 pow, one sin/cos pair. Pure.
  */
@@ -150,12 +160,8 @@ void dp_law_virtual(const dp_law_cfg_t *cfg, dp_real_t psi_rad, const dp_vec3_t 
                     dp_vec3_t phi)
 {
     dp_vec3_t w;
-    int i;
 
-    for (i = 0; i < DP_DOF; ++i) {
-        /* w = -K1 e_eta - eps1 sgn^r1(e_eta) + eta_d_dot */
-        w[i] = -cfg->K1[i] * e_eta[i] - cfg->eps1[i] * dp_sgnr(e_eta[i], cfg->r1) + eta_d_dot[i];
-    }
+    law_w(cfg, e_eta, eta_d_dot, w);
     /* phi = J^T(psi) w                                                                   (eq. 27) */
     dp_rot_tmul(phi, psi_rad, w);
 }
@@ -205,13 +211,13 @@ int dp_law_theta(const dp_law_cfg_t *cfg, const dp_vec3_t s_v, dp_vec3_t theta)
  *   phi = J^T(psi) w,  w = -K1 e - eps1 sgn^r1(e) + eta_d_dot
  *   phi_dot = r dJ^T/dpsi w + J^T w_dot,   w_dot = -K1 e_dot - eps1 slope(e) e_dot + eta_d_ddot,
  *   e_dot = J(psi) nu - eta_d_dot                                                          (eq. 26)
- * c, s: cos, sin of psi. Returns 1 if the floor (REGULARISED) or the slope cap (PRINTED) acted. 3 pow.
+ * c, s: cos, sin of psi; w: the bracket of eq. (27) at this sample. Returns 1 if the floor (REGULARISED) or the
+ * slope cap (PRINTED) acted. 3 pow.
  */
 static int law_phidot_analytic(const dp_law_cfg_t *cfg, dp_real_t c, dp_real_t s, const dp_vec3_t nu,
-                               const dp_vec3_t e_eta, const dp_vec3_t eta_d_dot, const dp_vec3_t eta_d_ddot,
-                               dp_vec3_t phi_dot)
+                               const dp_vec3_t e_eta, const dp_vec3_t w, const dp_vec3_t eta_d_dot,
+                               const dp_vec3_t eta_d_ddot, dp_vec3_t phi_dot)
 {
-    dp_vec3_t w;
     dp_vec3_t e_dot;
     dp_vec3_t w_dot;
     const dp_real_t r = nu[2];
@@ -240,8 +246,6 @@ static int law_phidot_analytic(const dp_law_cfg_t *cfg, dp_real_t c, dp_real_t s
                 reg = 1;
             }
         }
-        /* w = -K1 e - eps1 sgn^r1(e) + eta_d_dot */
-        w[i] = -cfg->K1[i] * e_eta[i] - cfg->eps1[i] * dp_sgnr(e_eta[i], cfg->r1) + eta_d_dot[i];
         /* w_dot = -K1 e_dot - eps1 r1 |e|^(r1-1) e_dot + eta_d_ddot */
         w_dot[i] = -cfg->K1[i] * e_dot[i] - (cfg->eps1[i] * slope) * e_dot[i] + eta_d_ddot[i];
     }
@@ -272,8 +276,8 @@ static dp_real_t law_clamp(dp_real_t x, dp_real_t m, int *flag)
 
 /*
  * One evaluation of the configured law; see dp_law.h for the equations. Pure (self is const).
- * Cost: at most 12 pow, 2 sin/cos pairs, 3 atan, 3 divisions, four 3x3 mat-vec. Never writes Inf or NaN for
- * finite inputs (guards above).
+ * Cost: at most 12 pow (FTC/SFTC; NITSM 6), one sin/cos pair, 3 atan (FTC/SFTC), at most 9 divisions (Theta,
+ * DIFF), four 3x3 mat-vec. Never writes Inf or NaN for finite inputs (guards above).
  */
 void dp_law_compute(const dp_law_t *self, const dp_vec3_t eta, const dp_vec3_t nu, const dp_vec3_t eta_d,
                     const dp_vec3_t eta_d_dot, const dp_vec3_t eta_d_ddot, const dp_vec3_t s_do,
@@ -285,6 +289,7 @@ void dp_law_compute(const dp_law_t *self, const dp_vec3_t eta, const dp_vec3_t n
     const dp_real_t psi = eta[2];
     const dp_real_t c = DP_COS(psi);
     const dp_real_t s = DP_SIN(psi);
+    dp_vec3_t w;
     dp_vec3_t chi_eff;
     dp_vec3_t Dnu;
     dp_vec3_t tmp;
@@ -298,8 +303,11 @@ void dp_law_compute(const dp_law_t *self, const dp_vec3_t eta, const dp_vec3_t n
     sig->e_eta[1] = eta[1] - eta_d[1];
     sig->e_eta[2] = dp_wrap_pi(eta[2] - eta_d[2]);
 
-    /* phi = J^T(psi)[-K1 e_eta - eps1 sgn^r1(e_eta) + eta_d_dot]                            (eq. 27) */
-    dp_law_virtual(cfg, psi, sig->e_eta, eta_d_dot, sig->phi);
+    /* phi = J^T(psi) w,  w = -K1 e_eta - eps1 sgn^r1(e_eta) + eta_d_dot                      (eq. 27) */
+    law_w(cfg, sig->e_eta, eta_d_dot, w);
+    sig->phi[0] = c * w[0] + s * w[1];
+    sig->phi[1] = -s * w[0] + c * w[1];
+    sig->phi[2] = w[2];
 
     /* phi_dot: analytic (PRINTED / REGULARISED) or filtered backward difference (DIFF)       (D-LAW-1) */
     if (cfg->phidot_mode == DP_PHIDOT_DIFF) {
@@ -316,7 +324,7 @@ void dp_law_compute(const dp_law_t *self, const dp_vec3_t eta, const dp_vec3_t n
             dp_vzero(sig->phi_dot);
         }
     } else {
-        phidot_reg = law_phidot_analytic(cfg, c, s, nu, sig->e_eta, eta_d_dot, eta_d_ddot, sig->phi_dot);
+        phidot_reg = law_phidot_analytic(cfg, c, s, nu, sig->e_eta, w, eta_d_dot, eta_d_ddot, sig->phi_dot);
     }
     for (i = 0; i < DP_DOF; ++i) {
         sig->phi_dot[i] = law_clamp(sig->phi_dot[i], DP_LAW_PHIDOT_MAX, &phidot_reg);

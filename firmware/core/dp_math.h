@@ -25,7 +25,8 @@ dp_real_t dp_sgnr(dp_real_t x, dp_real_t r);
 
 /**
  * d/dx sgn^r(x) = r |x|^(r-1), regularised as r * max(|x|, delta)^(r-1). delta > 0 keeps it finite at x = 0
- * (the unregularised slope is +Inf there). With delta == 0 and x == 0 it returns DP_REAL_MAX (saturated +Inf).
+ * (the unregularised slope is +Inf there). With delta == 0 and x == 0 it returns DP_REAL_MAX (saturated +Inf);
+ * an overflowing |x|^(r-1) (denormal x) also saturates to DP_REAL_MAX; r == 1 gives the constant 1.
  */
 dp_real_t dp_sgnr_slope(dp_real_t x, dp_real_t r, dp_real_t delta);
 

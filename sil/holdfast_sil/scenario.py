@@ -166,6 +166,8 @@ def build(raw: dict[str, Any], base_config: Path = cfgmod.DEFAULT_CONFIG) -> Sce
     for t in thr_list:
         if "f_max_N" in thr:
             t["f_max_N"] = float(thr["f_max_N"])
+        if "f_min_N" in thr:
+            t["f_min_N"] = float(thr["f_min_N"])
         if "df_N_s" in thr:
             t["df_up_N_s"] = t["df_dn_N_s"] = float(thr["df_N_s"])
         if "dalpha_max_deg_s" in thr:

@@ -768,6 +768,20 @@ static void test_closed_loop_phidot_theta_modes(void **state)
     /* the default (REGULARISED / REGULARISED) settles: position within 1 cm, heading within 1e-3 rad */
     assert_true(r[1][1].e_max_late[0] < 1e-2 && r[1][1].e_max_late[1] < 1e-2 && r[1][1].e_max_late[2] < 1e-3);
     assert_int_equal(r[1][1].n_tau_clamped, 0u);
+    /* D-LAW-2: the printed Theta term spikes where s_v crosses zero, >= 10x the regularised one on every axis */
+    for (pm = 0; pm < 3; ++pm) {
+        int i;
+        for (i = 0; i < 3; ++i) {
+            assert_true(r[pm][0].theta_term[i] > 10.0 * r[pm][1].theta_term[i]);
+        }
+    }
+#if !DP_REAL_DOUBLE
+    /* D-LAW-1, float32: e_eta reaches exactly 0.0f, the printed slope is +Inf and tau_c hits tau_max */
+    for (tm = 0; tm < 3; ++tm) {
+        assert_true(r[0][tm].n_phidot_reg > 0u && r[0][tm].n_tau_clamped > 0u);
+        assert_true(r[0][tm].e_max_late[0] > 1e-2);
+    }
+#endif
 }
 
 static void test_nitsm_printed_sign_unstable(void **state)

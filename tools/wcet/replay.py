@@ -250,12 +250,15 @@ def conformance(target: Replay, host: dict[str, Any], tol: Tolerance) -> dict[st
         ratio = d / lim
         worst[name] = {"max_abs_diff": float(d.max()) if d.size else 0.0,
                        "max_diff_over_tolerance": float(ratio.max()) if ratio.size else 0.0}
+    # status and flags must be equal; an iteration count may differ where round-off decides a degenerate
+    # active-set choice (a multiplier at zero): counted, and the outputs must still be within tolerance
     discrete = {}
     for name in ("status", "flags", "alloc_iter"):
         t = getattr(target, name)
         mism = np.flatnonzero(t != host[name])
         discrete[name] = len(mism)
-        bad_steps.update(mism.tolist())
+        if name != "alloc_iter":
+            bad_steps.update(mism.tolist())
     return {"steps": n, "failed_steps": len(bad_steps), "first_failed": sorted(bad_steps)[:10],
             "fields": worst, "discrete_mismatches": discrete, "rtol": tol.rtol, "atol": tol.atol}
 

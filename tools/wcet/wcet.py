@@ -35,6 +35,7 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parents[1] / "sil"))
 
 import inputs
+import qemu
 import replay
 import sizes
 import stack
@@ -191,6 +192,28 @@ def alloc_bound(c: Campaign, target: str, cap: int) -> dict[str, Any]:
     return res
 
 
+def node_costs(elf: Path, machine: str, shift: int) -> dict[str, Any]:
+    """The node image (firmware/port/cortex-m/node_main.c): per-tick cost of dp_node_tick and the queue drains,
+    without wire traffic (STANDBY: the controller step does not run)."""
+    if not elf.exists():
+        return {"note": "the node is not cross-built (no firmware/node sources or mk/node.mk)"}
+    text = qemu.run(elf, machine, shift, [], 120.0)
+    cal: dict[str, int] = {}
+    vals: dict[str, list[int]] = {}
+    for line in text.splitlines():
+        p = line.split()
+        if len(p) == 3 and p[0] == "CAL":
+            cal[p[1]] = int(p[2])
+        elif len(p) == 4 and p[0] == "NODE":
+            vals.setdefault(p[1], []).append(int(p[3]))
+    ctr = qemu.make_counter(qemu.COUNTER_ICOUNT, 25_000_000, cal["empty"], cal["nop1000"], cal["nop2000"], shift)
+    res: dict[str, Any] = {k: stats(np.array([ctr.count(x) for x in v])) for k, v in vals.items()}
+    res["note"] = ("dp_node_tick without wire traffic (STANDBY: watchdogs, alarms, command/status frames, "
+                   "telemetry; the controller step is not run), and the two queue drains; with traffic add the "
+                   "step and the frame decoding")
+    return res
+
+
 def search(c: Campaign, cfg: dict[str, Any], rounds: int, n_mut: int, n_proxy: int, seed: int) -> dict[str, Any]:
     t = c.a.targets[0]
     rng = np.random.default_rng(seed)
@@ -210,7 +233,7 @@ def search(c: Campaign, cfg: dict[str, Any], rounds: int, n_mut: int, n_proxy: i
         inputs.random_episode(b, rng, f"p{j}", 20, probe=False)
     its = b.case().records
     steps = its[its["kind"] != rec.KIND_INIT]
-    order = np.argsort(-steps["alloc_iter"], kind="stable")[:24]
+    order = np.argsort(-steps["alloc_iter"].astype(np.int64), kind="stable")[:24]
     pool = b.case()
     scored = [(int(steps["alloc_iter"][i]), i, 0) for i in order]
     top = inputs.CaseBuilder("search:max-iterations", f"the 24 of {n_proxy * 20} host-screened random steps that "
@@ -389,9 +412,13 @@ def main() -> int:
         rest = np.concatenate([(r.rp.step - sum(r.rp.phases[p] for ps in PHASE_GROUPS.values() for p in ps))[m]
                                for r, m in zip(runs, acc, strict=True)])
         ph["validation and glue (step - phases)"] = stats(rest)
-        ph["node"] = {"max": 0, "p99": 0, "median": 0, "n": 0, "note": "the node is not cross-built yet"}
+        nc = node_costs(a.cross_dir / t / "node.elf", MACHINES[t], a.shift)
+        if "tick" in nc:
+            ph["node: dp_node_tick, no traffic (STANDBY)"] = nc["tick"]
+            ph["node: dp_node_tx_can drain"] = nc["tx_can"]
+            ph["node: dp_node_tx_mavlink drain"] = nc["tx_mav"]
         wr, wi = c.worst(t)[0]
-        tr: dict[str, Any] = {"all": stats(allsteps), "per_case": per_case, "phases": ph, "worst": describe(wr, wi),
+        tr: dict[str, Any] = {"node": nc, "all": stats(allsteps), "per_case": per_case, "phases": ph, "worst": describe(wr, wi),
                               "stack_max": int(max(r.rp.stack.max() for r in runs)),
                               "top5": [describe(r, i) for r, i in c.worst(t, k=5)]}
         tr["bound"] = alloc_bound(c, t, cap)
