@@ -336,7 +336,7 @@ def write(path: Path | str, n_thr: int, records: np.ndarray, cfg: bytes = b"", s
         for j, i in enumerate(sync):
             fh.write(np.ascontiguousarray(records[start:i + 1]).tobytes())
             fh.write(st[j].tobytes())
-            start = i + 1
+            start = int(i) + 1
         fh.write(np.ascontiguousarray(records[start:]).tobytes())
 
 

@@ -17,9 +17,9 @@ from holdfast_sil import record as rec
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools" / "wcet"))
 
-import qemu
-import stack
-import symcheck
+import qemu  # noqa: E402
+import stack  # noqa: E402
+import symcheck  # noqa: E402
 
 HAVE_ARM = shutil.which("arm-none-eabi-gcc") is not None
 HAVE_QEMU = shutil.which("qemu-system-arm") is not None

@@ -201,7 +201,7 @@ def case_calm_then_kick(cfg: dict[str, Any]) -> Case:
         b.begin(f"kick{j}")
         for k in range(30):
             b.step((0.05 * math.cos(th), 0.05 * math.sin(th), 0.001), (0.0, 0.0, 0.0), probe=(k > 20))
-        for k in range(6):
+        for _ in range(6):
             b.step((0.99 * pmax * math.cos(th), 0.99 * pmax * math.sin(th), 3.0), (0.0, 0.0, 0.0), probe=True)
     return b.case()
 

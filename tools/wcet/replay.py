@@ -32,9 +32,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parents[1] / "sil"))
 
-import qemu
-import state
-from holdfast_sil import record as rec
+import qemu  # noqa: E402
+import state  # noqa: E402
+from holdfast_sil import record as rec  # noqa: E402
 
 RPL_MAGIC = b"HFRPL1\r\n"
 #: phase names in replay order (replay_main.c, enum PH_*)

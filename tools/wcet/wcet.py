@@ -34,12 +34,12 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parents[1] / "sil"))
 
-import inputs
-import qemu
-import replay
-import sizes
-import stack
-from holdfast_sil import record as rec
+import inputs  # noqa: E402
+import qemu  # noqa: E402
+import replay  # noqa: E402
+import sizes  # noqa: E402
+import stack  # noqa: E402
+from holdfast_sil import record as rec  # noqa: E402
 
 MACHINES = {"cm4f": "mps2-an386", "cm7": "mps2-an500"}
 STATUS = {0: "OK", -2: "NANINF", -3: "RANGE", -5: "NOT_CONVERGED", -7: "NO_THRUSTER"}
@@ -277,12 +277,14 @@ def markdown(rep: dict[str, Any]) -> str:
     for t, tr in rep["targets"].items():
         L.append(f"## {t} ({MACHINES[t]})")
         L.append("")
-        L.append("| input set | steps | max | p99 | median | max stack B |")
-        L.append("|---|---:|---:|---:|---:|---:|")
+        L.append("| input set | steps | max | p99 | median | max stack B | max alloc iter | cap hits | rejected |")
+        L.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
         for name, s in tr["per_case"].items():
-            L.append(f"| {name} | {s['n']} | {s['max']} | {s['p99']:.0f} | {s['median']:.0f} | {s['stack_max']} |")
+            L.append(f"| {name} | {s['n']} | {s['max']} | {s['p99']:.0f} | {s['median']:.0f} | {s['stack_max']} | "
+                     f"{s['alloc_iter_max']} | {s['cap_hits']} | {s['rejected']} |")
         a = tr["all"]
-        L.append(f"| **all** | {a['n']} | **{a['max']}** | {a['p99']:.0f} | {a['median']:.0f} | {tr['stack_max']} |")
+        L.append(f"| **all** | {a['n']} | **{a['max']}** | {a['p99']:.0f} | {a['median']:.0f} | {tr['stack_max']} "
+                 "| | | |")
         L.append("")
         L.append("Per phase (instructions, all accepted steps):")
         L.append("")
