@@ -148,7 +148,7 @@ $(CROSS_DIR)/dp_replay_state.c: $(CORE_HDR) $(WCET_TOOLS)/state.py | deps
 .PHONY: cross cross-check wcet wcet-selftest size-report
 
 cross: $(CROSS_ALL)
-	$(if $(filter 1,$(CROSS_HAVE_NODE)),@$(MAKE) --no-print-directory \
+	$(if $(filter 1,$(CROSS_HAVE_NODE)),@$(MAKE) -s --no-print-directory \
 	  $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/libholdfast_node.a $(CROSS_DIR)/$(t)/node.elf))
 
 # The configuration crosses from host to target as raw bytes: every field's offset must agree (generated check).
@@ -170,7 +170,8 @@ wcet-selftest: $(foreach t,$(CROSS_TARGETS),$(CROSS_DIR)/$(t)/selftest.elf) | de
 	@set -e; for t in $(CROSS_TARGETS); do \
 	  m=$$( [ $$t = cm4f ] && echo $(QEMU_MACHINE_cm4f) || echo $(QEMU_MACHINE_cm7) ); \
 	  echo "== wcet-selftest [$$t on $$m]"; \
-	  $(PY) $(WCET_TOOLS)/qemu.py --machine $$m --shift $(WCET_ICOUNT_SHIFT) --timeout 60 $(CROSS_DIR)/$$t/selftest.elf; \
+	  $(PY) $(WCET_TOOLS)/qemu.py --selftest --machine $$m --shift $(WCET_ICOUNT_SHIFT) --timeout 60 \
+	    $(CROSS_DIR)/$$t/selftest.elf; \
 	done
 
 size-report: cross | deps

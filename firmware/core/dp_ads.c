@@ -10,13 +10,6 @@
 
 #include "dp_math.h"
 
-static void ads_count(uint32_t *c)
-{
-    if (*c < UINT32_MAX) {
-        ++*c;
-    }
-}
-
 /*
  * NULL -> INVAL; non-finite K_chi or chi_max -> NANINF; enable not 0/1, chi_max_i not in (0, 1e3], or (enabled)
  * K_chi_i not in (0, 1e3] -> INVAL. self is written only on DP_OK.
@@ -60,7 +53,8 @@ void dp_ads_reset(dp_ads_t *self)
 
 /*
  * chi_{k+1} = clamp(chi_k + dt (-K_chi atan(chi_k) + M^-1 (tau_T - tau_c)), +-chi_max). No-op when disabled.
- * Rejected (chi unchanged, n_rejected counted): non-finite tau_T or tau_c, dt_s not in (0, +inf).
+ * Rejected (chi unchanged, n_rejected counted): non-finite tau_T or tau_c, dt_s not in (0, +inf), or a
+ * non-finite new chi (tau_T - tau_c overflowing; the clamp below lets NaN through, so it is tested first).
  * Cost: 3 atan, one 3x3 mat-vec.
  */
 void dp_ads_update(dp_ads_t *self, const dp_vec3_t tau_T, const dp_vec3_t tau_c, dp_real_t dt_s)
@@ -68,6 +62,7 @@ void dp_ads_update(dp_ads_t *self, const dp_vec3_t tau_T, const dp_vec3_t tau_c,
     dp_vec3_t dtau;
     dp_vec3_t Minv_dtau;
     dp_vec3_t at;
+    dp_vec3_t chi_new;
     int i;
     int clamped = 0;
 
@@ -76,7 +71,7 @@ void dp_ads_update(dp_ads_t *self, const dp_vec3_t tau_T, const dp_vec3_t tau_c,
     }
     if (!dp_all_finite(tau_T, DP_DOF) || !dp_all_finite(tau_c, DP_DOF) || !dp_isfinite(dt_s) ||
         !(dt_s > DP_R(0.0))) {
-        ads_count(&self->n_rejected);
+        dp_count(&self->n_rejected);
         return;
     }
     dp_vsub(dtau, tau_T, tau_c);
@@ -85,18 +80,25 @@ void dp_ads_update(dp_ads_t *self, const dp_vec3_t tau_T, const dp_vec3_t tau_c,
     for (i = 0; i < DP_DOF; ++i) {
         /* chi_dot = -K_chi atan(chi) + M^-1 (tau_T - tau_c)                             (eq. 29) */
         const dp_real_t chi_dot = -self->cfg.K_chi[i] * at[i] + Minv_dtau[i];
-        dp_real_t c = self->chi[i] + dt_s * chi_dot;
+        /* chi_{k+1} = chi_k + dt chi_dot   (forward Euler) */
+        chi_new[i] = self->chi[i] + dt_s * chi_dot;
+    }
+    if (!dp_all_finite(chi_new, DP_DOF)) {
+        dp_count(&self->n_rejected);
+        return;
+    }
+    for (i = 0; i < DP_DOF; ++i) {
         /* D-ADS-1: |chi_i| <= chi_max_i */
-        if (c > self->cfg.chi_max[i]) {
-            c = self->cfg.chi_max[i];
+        if (chi_new[i] > self->cfg.chi_max[i]) {
+            chi_new[i] = self->cfg.chi_max[i];
             clamped = 1;
-        } else if (c < -self->cfg.chi_max[i]) {
-            c = -self->cfg.chi_max[i];
+        } else if (chi_new[i] < -self->cfg.chi_max[i]) {
+            chi_new[i] = -self->cfg.chi_max[i];
             clamped = 1;
         }
-        self->chi[i] = c;
     }
+    dp_vcopy(self->chi, chi_new);
     if (clamped) {
-        ads_count(&self->n_clamped);
+        dp_count(&self->n_clamped);
     }
 }

@@ -29,7 +29,7 @@ typedef struct {
     const dp_model_t *model; /**< borrowed */
     dp_vec3_t chi;           /**< ADS state, m/s, m/s, rad/s; chi(0) = 0 (paper) */
     uint32_t n_clamped;      /**< times the chi clamp acted */
-    uint32_t n_rejected;     /**< updates refused (non-finite input or dt_s <= 0): chi unchanged */
+    uint32_t n_rejected;     /**< updates refused (non-finite input or result, dt_s <= 0): chi unchanged */
 } dp_ads_t;
 
 /** Validate cfg, set chi = 0. Returns DP_OK, DP_ERR_INVAL or DP_ERR_NANINF. */
@@ -38,7 +38,11 @@ dp_status_t dp_ads_init(dp_ads_t *self, const dp_ads_cfg_t *cfg, const dp_model_
 /** chi = 0. */
 void dp_ads_reset(dp_ads_t *self);
 
-/** One Euler step of eq. (29) with tau_T (produced) and tau_c (commanded), both N, N, N m. No-op if disabled. */
+/**
+ * One Euler step of eq. (29) with tau_T (produced) and tau_c (commanded), both N, N, N m, then the clamp. No-op if
+ * disabled. Refused (chi unchanged, n_rejected counted): non-finite tau_T or tau_c, dt_s not in (0, +inf), or a
+ * non-finite new chi. Cost: 3 atan, one 3x3 mat-vec.
+ */
 void dp_ads_update(dp_ads_t *self, const dp_vec3_t tau_T, const dp_vec3_t tau_c, dp_real_t dt_s);
 
 #endif /* DP_ADS_H */

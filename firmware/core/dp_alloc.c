@@ -66,6 +66,15 @@ static dp_real_t al_max(dp_real_t a, dp_real_t b)
     return (a > b) ? a : b;
 }
 
+/* Clamp x to [lo, hi] (lo <= hi); NaN maps to lo (dp_sat passes NaN through). */
+static dp_real_t al_sat_box(dp_real_t x, dp_real_t lo, dp_real_t hi)
+{
+    if (!(x >= lo)) {
+        return lo;
+    }
+    return (x > hi) ? hi : x;
+}
+
 /* Thruster i usable: bit i of the availability mask (bits >= n_thr are ignored). */
 static int al_avail(uint32_t mask, uint8_t i)
 {
@@ -652,8 +661,8 @@ static dp_status_t al_check_cfg(const dp_alloc_cfg_t *cfg)
             }
         }
     }
-    if (!al_in(cfg->dt_s, DP_R(0.0), DP_R(10.0)) || !(cfg->f_ref_N > DP_R(0.0)) || !(cfg->l_ref_m > DP_R(0.0)) ||
-        !(cfg->f_turn_N >= DP_R(0.0))) {
+    if (!al_in(cfg->dt_s, DP_R(0.0), DP_R(10.0)) || !al_in(cfg->f_ref_N, DP_R(0.0), DP_ALLOC_F_MAX_N) ||
+        !al_in(cfg->l_ref_m, DP_R(0.0), DP_ALLOC_XY_MAX_M) || !(cfg->f_turn_N >= DP_R(0.0))) {
         return DP_ERR_INVAL;
     }
     for (j = 0; j < DP_DOF; ++j) {
@@ -1001,7 +1010,7 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
             alpha_cmd_rad[i] = self->alpha_prev_rad[i];
             self->f_prev_N[i] = f_cmd_N[i];
         }
-        ++self->n_rejected;
+        dp_count(&self->n_rejected);
         dp_alloc_tau(&self->cfg, f_cmd_N, alpha_cmd_rad, tau_a);
         al_fill_info(info, tau_c_N, tau_a, 0u, 0u, DP_R(0.0));
         return DP_ERR_NANINF;
@@ -1028,7 +1037,11 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
     }
     st = dp_alloc_qp_solve(&self->qp, self->cfg.max_iter, z, ws, &it);
 
-    /* commands: clamp to the limits in N (removes round-off of z f_ref), alpha = wrap(alpha0 + dalpha) */
+    /*
+     * commands: clamp to the limits in N (removes round-off of z f_ref), alpha = wrap(alpha0 + dalpha). The clamp
+     * maps a non-finite z (unreachable for an accepted configuration and finite demand) to the lower bound, so
+     * the commands meet every limit of eq. (44) whatever the solver returned.
+     */
     for (i = 0; i < nt; ++i) {
         const int av = al_avail(used, i);
         dp_real_t flo;
@@ -1038,8 +1051,8 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
         int exit_dir;
         al_az_box(self, i, &alb, &aub, &exit_dir);
         al_thr_box_N(self, i, av, exit_dir != 0, &flo, &fhi);
-        z[nt + i] = dp_sat(z[nt + i], self->qp.lb[nt + i], self->qp.ub[nt + i]);
-        f_cmd_N[i] = dp_sat(z[i] * self->cfg.f_ref_N, flo, fhi);
+        z[nt + i] = al_sat_box(z[nt + i], self->qp.lb[nt + i], self->qp.ub[nt + i]);
+        f_cmd_N[i] = al_sat_box(z[i] * self->cfg.f_ref_N, flo, fhi);
         alpha_cmd_rad[i] = av ? al_alpha_cmd(self, i, z[nt + i]) : self->alpha_prev_rad[i];
     }
     dp_alloc_tau(&self->cfg, f_cmd_N, alpha_cmd_rad, tau_a);
@@ -1062,12 +1075,12 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
         self->z_prev[i] = z[i];
         self->ws[i] = al_fixed(&self->qp, i) ? (int8_t)0 : ws[i];
     }
-    ++self->n_calls;
+    dp_count(&self->n_calls);
     if (st != DP_OK) {
-        ++self->n_cap_hits;
+        dp_count(&self->n_cap_hits);
     }
     if (sat) {
-        ++self->n_saturated;
+        dp_count(&self->n_saturated);
     }
     if (it > self->iter_max_seen) {
         self->iter_max_seen = it;

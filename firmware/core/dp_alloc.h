@@ -56,8 +56,8 @@ typedef struct {
     uint8_t n_thr;                            /**< number of thrusters, 1..DP_N_THR_MAX */
     dp_thruster_cfg_t thr[DP_N_THR_MAX];
     dp_real_t dt_s;                           /**< control period, s, in (0, 10] */
-    dp_real_t f_ref_N;                        /**< thrust scale: z_f = f / f_ref; > 0 (default max f_max) */
-    dp_real_t l_ref_m;                        /**< moment arm scale: tau_ref = (f_ref, f_ref, f_ref l_ref); > 0 */
+    dp_real_t f_ref_N;                        /**< thrust scale: z_f = f / f_ref; in (0, 1e7] (default max f_max) */
+    dp_real_t l_ref_m;                        /**< moment arm scale: tau_ref = (f_ref, f_ref, f_ref l_ref); (0, 1e3] */
     dp_real_t Q[DP_N_THR_MAX];                /**< eq. 42 Q (diagonal) on (f/f_ref)^2, each in (0, 1e6] */
     dp_real_t U[DP_N_THR_MAX];                /**< eq. 42 U (diagonal) on dalpha^2 (rad^2), each in (0, 1e6] */
     dp_real_t W[DP_DOF];                      /**< eq. 42 W (diagonal) on (s/tau_ref)^2, each in (0, 1e9] */

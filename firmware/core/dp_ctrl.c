@@ -15,16 +15,9 @@
  */
 #include "dp_ctrl.h"
 #include "dp_math.h"
+#include "dp_phase.h"
 
 #include <string.h>
-
-#ifndef DP_PHASE_MARK
-#define DP_PHASE_MARK(id) ((void)0)
-#endif
-
-/** Phase ids for DP_PHASE_MARK (begin of each phase; DP_PHASE_END closes the last one). */
-enum { DP_PHASE_VALIDATE = 0, DP_PHASE_OBSERVER = 1, DP_PHASE_LAW = 2, DP_PHASE_ALLOC = 3, DP_PHASE_UPDATE = 4,
-       DP_PHASE_END = 5 };
 
 DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 8192u, ctrl_state_fits_8k);
 

@@ -25,24 +25,10 @@
 #define DP_LAW_PHIDOT_MAX DP_R(1.0e6)
 /** Saturation of each Theta element (1/s_v for |s_v| down to 3e-31). */
 #define DP_LAW_THETA_MAX DP_R(1.0e30)
-
-static void law_count(uint32_t *c)
-{
-    if (*c < UINT32_MAX) {
-        ++*c;
-    }
-}
-
-static int vec_in(const dp_vec3_t v, dp_real_t lo, dp_real_t hi)
-{
-    int i;
-    for (i = 0; i < DP_DOF; ++i) {
-        if (!(v[i] >= lo && v[i] <= hi)) {
-            return 0;
-        }
-    }
-    return 1;
-}
+/** Largest accepted tau_max, N / N m: tau_c, tau_s and tau_T - tau_c (eq. 29) stay far inside float range. */
+#define DP_LAW_TAU_MAX DP_R(1.0e12)
+/** Largest accepted int_max (integral states of eqs. 32, 47). */
+#define DP_LAW_INT_MAX DP_R(1.0e12)
 
 static int vec_pos(const dp_vec3_t v, dp_real_t hi)
 {
@@ -98,11 +84,11 @@ dp_status_t dp_law_init(dp_law_t *self, const dp_law_cfg_t *cfg, const dp_model_
     if (cfg->nitsm_sign != DP_NITSM_CORRECTED && cfg->nitsm_sign != DP_NITSM_PRINTED) {
         return DP_ERR_INVAL;
     }
-    if (!vec_pos(cfg->K1, hundred) || !vec_in(cfg->eps1, DP_R(0.0), hundred) || !(cfg->r1 > DP_R(0.0)) ||
-        !(cfg->r1 <= one) || !vec_in(cfg->lambda, DP_R(0.0), hundred) || !(cfg->rho > DP_R(0.0)) ||
-        !(cfg->rho <= one) || !vec_pos(cfg->K2, hundred) || !vec_in(cfg->eps2, DP_R(0.0), hundred) ||
-        !(cfg->r2 > DP_R(0.0)) || !(cfg->r2 <= one) || !vec_in(cfg->K_chi, DP_R(0.0), DP_R(1.0e3)) ||
-        !vec_pos(cfg->tau_max, DP_REAL_MAX) || !vec_pos(cfg->int_max, DP_REAL_MAX)) {
+    if (!vec_pos(cfg->K1, hundred) || !dp_vin(cfg->eps1, DP_R(0.0), hundred) || !(cfg->r1 > DP_R(0.0)) ||
+        !(cfg->r1 <= one) || !dp_vin(cfg->lambda, DP_R(0.0), hundred) || !(cfg->rho > DP_R(0.0)) ||
+        !(cfg->rho <= one) || !vec_pos(cfg->K2, hundred) || !dp_vin(cfg->eps2, DP_R(0.0), hundred) ||
+        !(cfg->r2 > DP_R(0.0)) || !(cfg->r2 <= one) || !dp_vin(cfg->K_chi, DP_R(0.0), DP_R(1.0e3)) ||
+        !vec_pos(cfg->tau_max, DP_LAW_TAU_MAX) || !vec_pos(cfg->int_max, DP_LAW_INT_MAX)) {
         return DP_ERR_INVAL;
     }
     if (cfg->phidot_mode == DP_PHIDOT_REGULARISED && !vec_pos(cfg->phidot_delta, DP_REAL_MAX)) {
@@ -115,8 +101,8 @@ dp_status_t dp_law_init(dp_law_t *self, const dp_law_cfg_t *cfg, const dp_model_
         return DP_ERR_INVAL;
     }
     if (cfg->kind == DP_LAW_NITSM &&
-        (!vec_in(cfg->nitsm_k1, DP_R(0.0), hundred) || !vec_in(cfg->nitsm_k2, DP_R(0.0), hundred) ||
-         !vec_in(cfg->nitsm_k3, DP_R(0.0), hundred) || !vec_pos(cfg->nitsm_k4, hundred))) {
+        (!dp_vin(cfg->nitsm_k1, DP_R(0.0), hundred) || !dp_vin(cfg->nitsm_k2, DP_R(0.0), hundred) ||
+         !dp_vin(cfg->nitsm_k3, DP_R(0.0), hundred) || !vec_pos(cfg->nitsm_k4, hundred))) {
         return DP_ERR_INVAL;
     }
     self->cfg = *cfg;
@@ -432,7 +418,7 @@ void dp_law_update(dp_law_t *self, const dp_law_signals_t *sig, dp_real_t dt_s)
         !dp_all_finite(sig->phi_dot, DP_DOF) || !dp_all_finite(sig->e_v, DP_DOF) ||
         !dp_all_finite(sig->e_v_tilde, DP_DOF) || !dp_all_finite(sig->s_v, DP_DOF) ||
         !dp_all_finite(sig->e_v_dot, DP_DOF)) {
-        law_count(&self->n_rejected);
+        dp_count(&self->n_rejected);
         return;
     }
     cfg = &self->cfg;
@@ -464,15 +450,15 @@ void dp_law_update(dp_law_t *self, const dp_law_signals_t *sig, dp_real_t dt_s)
         self->have_prev = 1;
     }
     if (clamped) {
-        law_count(&self->n_int_clamped);
+        dp_count(&self->n_int_clamped);
     }
     if (sig->theta_reg) {
-        law_count(&self->n_theta_reg);
+        dp_count(&self->n_theta_reg);
     }
     if (sig->phidot_reg) {
-        law_count(&self->n_phidot_reg);
+        dp_count(&self->n_phidot_reg);
     }
     if (sig->tau_clamped) {
-        law_count(&self->n_tau_clamped);
+        dp_count(&self->n_tau_clamped);
     }
 }

@@ -23,7 +23,7 @@
  *  - phi_dot contains d/dt sgn^r1(e_eta) = r1 |e_eta|^(r1-1) e_eta_dot, unbounded as e_eta -> 0 (D-LAW-1);
  *  - Theta divides by s_v (D-LAW-2).
  *
- * Cost: constant; at most 12 pow() calls, 2 sin/cos pairs per step.
+ * Cost: constant; dp_law_compute at most 12 pow, one sin/cos pair, 3 atan; dp_law_update 3 pow more (FTC/SFTC).
  */
 #ifndef DP_LAW_H
 #define DP_LAW_H
@@ -58,7 +58,7 @@ typedef enum {
     DP_NITSM_PRINTED = 1    /**< +k1 sigma as printed (unstable: tests/c/test_law.c shows it) */
 } dp_nitsm_sign_t;
 
-/** Law configuration. Paper values in section 4 (config/gains.toml). Ranges are checked by dp_law_init. */
+/** Law configuration. Paper values in section 4 (config/holdfast.toml [law]). Ranges are checked by dp_law_init. */
 typedef struct {
     dp_law_kind_t kind;
     dp_vec3_t K1;      /**< eq. 27, diagonal, 1/s, each in (0, 100] */
@@ -77,8 +77,8 @@ typedef struct {
     dp_vec3_t theta_delta;  /**< REGULARISED: floor on |s_v_i|; each > 0 */
     dp_vec3_t nitsm_k1, nitsm_k2, nitsm_k3, nitsm_k4; /**< eq. 47 gains, each in [0, 100] (k4 > 0) */
     dp_nitsm_sign_t nitsm_sign;
-    dp_vec3_t tau_max;  /**< safety clamp |tau_c_i| <= tau_max_i, N, N, N m; each > 0 */
-    dp_vec3_t int_max;  /**< clamp on the integral states (eq. 32 / 47), each > 0 */
+    dp_vec3_t tau_max;  /**< safety clamp |tau_c_i| <= tau_max_i, N, N, N m; each in (0, 1e12] */
+    dp_vec3_t int_max;  /**< clamp on the integral states (eq. 32 / 47), each in (0, 1e12] */
 } dp_law_cfg_t;
 
 /** Every intermediate signal of one evaluation of the law (telemetry and tests). */

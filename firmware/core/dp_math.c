@@ -163,7 +163,27 @@ int dp_all_finite(const dp_real_t *x, size_t n)
     return 1;
 }
 
+/* ++*c, saturating at UINT32_MAX (at 1 kHz a counter would otherwise wrap after 50 days). Cost: 1 compare. */
+void dp_count(uint32_t *c)
+{
+    if (*c < UINT32_MAX) {
+        ++*c;
+    }
+}
+
 /* ---- 3-vectors -------------------------------------------------------------------------------------------- */
+
+/* lo <= v_i <= hi for all i; written as !(a && b) so that NaN fails. Cost: 6 compares. */
+int dp_vin(const dp_vec3_t v, dp_real_t lo, dp_real_t hi)
+{
+    int i;
+    for (i = 0; i < DP_DOF; ++i) {
+        if (!(v[i] >= lo && v[i] <= hi)) {
+            return 0;
+        }
+    }
+    return 1;
+}
 
 void dp_vsgn(dp_vec3_t out, const dp_vec3_t x)
 {

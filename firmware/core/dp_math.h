@@ -42,8 +42,13 @@ int dp_isfinite(dp_real_t x);
 /** 1 if all n elements are finite. */
 int dp_all_finite(const dp_real_t *x, size_t n);
 
+/** Saturating event counter: ++*c unless it already holds UINT32_MAX (a counter never wraps back to 0). */
+void dp_count(uint32_t *c);
+
 /* ---- 3-vectors ------------------------------------------------------------------------------------------------ */
 
+/** 1 if every element is finite and in [lo, hi] (NaN fails every comparison, so it is refused too). */
+int dp_vin(const dp_vec3_t v, dp_real_t lo, dp_real_t hi);
 /** out = sgn(x), elementwise. out may alias x. */
 void dp_vsgn(dp_vec3_t out, const dp_vec3_t x);
 /** out = sgn^r(x), elementwise. out may alias x. */

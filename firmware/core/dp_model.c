@@ -11,11 +11,15 @@
 
 /** Relative symmetry tolerance of M: |M_ij - M_ji| <= 1e-6 max(|M_ij|, |M_ji|). */
 #define DP_MODEL_SYM_RTOL DP_R(1.0e-6)
+/** Range of M_ii (kg, kg m^2): the 57.6 m reference ship has 1.6e6 kg and 4.3e8 kg m^2; a 400 m hull ~1e12. */
+#define DP_MODEL_M_DIAG_MIN DP_R(1.0)
+/** Largest |M_ij| and |D_ij| accepted: M times any clamped law signal stays far inside float range. */
+#define DP_MODEL_ENTRY_MAX DP_R(1.0e13)
 
 /*
  * Checks in the documented order (first failure wins): NULL -> INVAL, non-finite entry of M or D -> NANINF,
- * M_ii <= 0 or asymmetric -> RANGE, singular -> SINGULAR. Minv is written only on DP_OK.
- * Cost: 18 finiteness tests, 3 comparisons of pairs, one 3x3 inverse.
+ * M_ii < 1, an |M_ij| or |D_ij| above 1e13, or M asymmetric -> RANGE, singular -> SINGULAR. Minv is written only
+ * on DP_OK. Cost: 18 finiteness tests, 18 magnitude tests, 3 comparisons of pairs, one 3x3 inverse.
  */
 dp_status_t dp_model_init(dp_model_t *self)
 {
@@ -32,8 +36,13 @@ dp_status_t dp_model_init(dp_model_t *self)
         }
     }
     for (i = 0; i < DP_DOF; ++i) {
-        if (!(self->M[i][i] > DP_R(0.0))) {
+        if (!(self->M[i][i] >= DP_MODEL_M_DIAG_MIN)) {
             return DP_ERR_RANGE;
+        }
+        for (j = 0; j < DP_DOF; ++j) {
+            if ((DP_FABS(self->M[i][j]) > DP_MODEL_ENTRY_MAX) || (DP_FABS(self->D[i][j]) > DP_MODEL_ENTRY_MAX)) {
+                return DP_ERR_RANGE;
+            }
         }
         for (j = i + 1; j < DP_DOF; ++j) {
             const dp_real_t a = self->M[i][j];

@@ -14,29 +14,12 @@
 
 #include "dp_math.h"
 
-/** Saturating counter increment (a counter never wraps back to 0). */
-static void obs_count(uint32_t *c)
-{
-    if (*c < UINT32_MAX) {
-        ++*c;
-    }
-}
-
-/* Check v_i in [lo, hi] and finite for all i. */
-static int vec_in(const dp_vec3_t v, dp_real_t lo, dp_real_t hi)
-{
-    int i;
-    for (i = 0; i < DP_DOF; ++i) {
-        if (!(v[i] >= lo && v[i] <= hi)) {
-            return 0;
-        }
-    }
-    return 1;
-}
+/** Upper end of the accepted L_hat_max, N (N m): keeps d_hat and M^-1 d_hat dt far inside float range. */
+#define DP_OBS_LHAT_MAX DP_R(1.0e12)
 
 /*
  * Validation order: NULL -> INVAL; any non-finite real -> NANINF; then ranges (dp_observer.h) -> INVAL:
- * kind in {NONE, SMDO, ADO}; L_d in [0, 1e9]; eps0 in [0, 1e12]; r in (0, 1]; L_hat_max in (0, +inf);
+ * kind in {NONE, SMDO, ADO}; L_d in [0, 1e9]; eps0 in [0, 1e12]; r in (0, 1]; L_hat_max in (0, 1e12];
  * L_hat0 in [0, L_hat_max]; K0 in (0, 1e3] (ADO only). self is written only on DP_OK.
  */
 dp_status_t dp_obs_init(dp_obs_t *self, const dp_obs_cfg_t *cfg, const dp_model_t *model)
@@ -54,12 +37,13 @@ dp_status_t dp_obs_init(dp_obs_t *self, const dp_obs_cfg_t *cfg, const dp_model_
     if (cfg->kind != DP_OBS_NONE && cfg->kind != DP_OBS_SMDO && cfg->kind != DP_OBS_ADO) {
         return DP_ERR_INVAL;
     }
-    if (!vec_in(cfg->L_d, DP_R(0.0), DP_R(1.0e9)) || !vec_in(cfg->eps0, DP_R(0.0), DP_R(1.0e12)) ||
+    if (!dp_vin(cfg->L_d, DP_R(0.0), DP_R(1.0e9)) || !dp_vin(cfg->eps0, DP_R(0.0), DP_R(1.0e12)) ||
         !(cfg->r > DP_R(0.0) && cfg->r <= DP_R(1.0))) {
         return DP_ERR_INVAL;
     }
     for (i = 0; i < DP_DOF; ++i) {
-        if (!(cfg->L_hat_max[i] > DP_R(0.0)) || !(cfg->L_hat0[i] >= DP_R(0.0)) ||
+        if (!(cfg->L_hat_max[i] > DP_R(0.0)) || !(cfg->L_hat_max[i] <= DP_OBS_LHAT_MAX) ||
+            !(cfg->L_hat0[i] >= DP_R(0.0)) ||
             !(cfg->L_hat0[i] <= cfg->L_hat_max[i])) {
             return DP_ERR_INVAL;
         }
@@ -88,7 +72,7 @@ void dp_obs_reset(dp_obs_t *self, const dp_vec3_t nu)
         return;
     }
     if (!dp_all_finite(nu, DP_DOF)) {
-        obs_count(&self->n_rejected);
+        dp_count(&self->n_rejected);
         return;
     }
     dp_vcopy(self->xi, nu);
@@ -119,7 +103,9 @@ void dp_obs_output(const dp_obs_t *self, const dp_vec3_t nu, dp_vec3_t s_do, dp_
 
 /*
  * One forward-Euler step of eq. (7) and, for ADO, eq. (16). Rejected (no state change, n_rejected counted):
- * non-finite nu or tau_T, dt_s not in (0, +inf). Cost: 3 pow, two 3x3 mat-vec.
+ * non-finite nu or tau_T, dt_s not in (0, +inf), or a step whose new xi or L_hat would not be finite (the
+ * explicit Euler step of eq. (7) is unstable for eps0 dt M^-1 > 2 when r = 1, and would otherwise run xi to
+ * Inf and then NaN, D-OBS-5). Cost: 3 pow, three 3x3 mat-vec (two for SMDO).
  */
 void dp_obs_update(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t tau_T, dp_real_t dt_s)
 {
@@ -128,6 +114,8 @@ void dp_obs_update(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t tau_T, dp
     dp_vec3_t rhs;
     dp_vec3_t Dnu;
     dp_vec3_t xi_dot;
+    dp_vec3_t xi_new;
+    dp_vec3_t L_new;
     int i;
     int clamped = 0;
 
@@ -139,7 +127,7 @@ void dp_obs_update(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t tau_T, dp
     }
     if (!dp_all_finite(nu, DP_DOF) || !dp_all_finite(tau_T, DP_DOF) || !dp_isfinite(dt_s) ||
         !(dt_s > DP_R(0.0))) {
-        obs_count(&self->n_rejected);
+        dp_count(&self->n_rejected);
         return;
     }
     dp_obs_output(self, nu, s_do, d_hat);
@@ -150,7 +138,10 @@ void dp_obs_update(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t tau_T, dp
         rhs[i] = d_hat[i] + tau_T[i] - Dnu[i];
     }
     dp_mat3_mul_vec(xi_dot, self->model->Minv, rhs);
+    /* xi_{k+1} = xi_k + dt xi_dot   (forward Euler, D-OBS-1) */
+    dp_vaxpy(xi_new, self->xi, dt_s, xi_dot);
 
+    dp_vcopy(L_new, self->L_hat);
     if (self->cfg.kind == DP_OBS_ADO) {
         dp_vec3_t abs_s;
         dp_vec3_t M_abs_s;
@@ -158,8 +149,9 @@ void dp_obs_update(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t tau_T, dp
         /* L_hat_dot = -K0 L_hat + M |s_do|   (M times the elementwise |s_do| vector)           (eq. 16) */
         dp_mat3_mul_vec(M_abs_s, self->model->M, abs_s);
         for (i = 0; i < DP_DOF; ++i) {
+            /* L_hat_{k+1} = L_hat_k + dt L_hat_dot */
             dp_real_t L = self->L_hat[i] + dt_s * (-self->cfg.K0[i] * self->L_hat[i] + M_abs_s[i]);
-            /* D-OBS-2: 0 <= L_hat <= L_hat_max */
+            /* D-OBS-2: 0 <= L_hat <= L_hat_max (a NaN from Inf - Inf is caught below, not here) */
             if (L < DP_R(0.0)) {
                 L = DP_R(0.0);
                 clamped = 1;
@@ -167,12 +159,16 @@ void dp_obs_update(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t tau_T, dp
                 L = self->cfg.L_hat_max[i];
                 clamped = 1;
             }
-            self->L_hat[i] = L;
-        }
-        if (clamped) {
-            obs_count(&self->n_lhat_clamped);
+            L_new[i] = L;
         }
     }
-    /* xi_{k+1} = xi_k + dt xi_dot   (forward Euler, D-OBS-1) */
-    dp_vaxpy(self->xi, self->xi, dt_s, xi_dot);
+    if (!dp_all_finite(xi_new, DP_DOF) || !dp_all_finite(L_new, DP_DOF)) {
+        dp_count(&self->n_rejected);
+        return;
+    }
+    if (clamped) {
+        dp_count(&self->n_lhat_clamped);
+    }
+    dp_vcopy(self->xi, xi_new);
+    dp_vcopy(self->L_hat, L_new);
 }

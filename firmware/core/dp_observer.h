@@ -13,7 +13,7 @@
  * Discretisation: forward Euler at the control period dt, xi and L_hat advanced after the output is formed
  * (docs/deviations.md, D-OBS-1). L_hat is clamped to [0, L_hat_max] (D-OBS-2).
  *
- * Cost: constant; 6 pow() calls per output+update.
+ * Cost: constant; 3 pow() calls per output, 3 more per update (it forms the output again).
  */
 #ifndef DP_OBSERVER_H
 #define DP_OBSERVER_H
@@ -36,7 +36,7 @@ typedef struct {
     dp_real_t r;        /**< exponent of sgn^r, in (0, 1] */
     dp_vec3_t K0;       /**< ADO leakage diagonal, 1/s; each in (0, 1e3] when kind == ADO */
     dp_vec3_t L_hat0;   /**< ADO initial bound estimate, >= 0 (paper: not stated; default 0) */
-    dp_vec3_t L_hat_max;/**< ADO clamp on L_hat, > 0 (a real actuator can never cancel more) */
+    dp_vec3_t L_hat_max;/**< ADO clamp on L_hat, in (0, 1e12] (a real actuator can never cancel more) */
 } dp_obs_cfg_t;
 
 /** Observer state. Caller allocates; dp_obs_init fills it. */
@@ -46,7 +46,8 @@ typedef struct {
     dp_vec3_t xi;            /**< auxiliary variable xi of eq. (7), m/s, rad/s */
     dp_vec3_t L_hat;         /**< ADO bound estimate (eq. 16); equals L_d for SMDO */
     uint32_t n_lhat_clamped; /**< times the L_hat clamp acted */
-    uint32_t n_rejected;     /**< updates/resets refused (non-finite input or dt_s <= 0): state unchanged */
+    uint32_t n_rejected;     /**< updates/resets refused (non-finite input, dt_s <= 0, or a non-finite result):
+                                  state unchanged */
 } dp_obs_t;
 
 /**
@@ -67,7 +68,9 @@ void dp_obs_reset(dp_obs_t *self, const dp_vec3_t nu);
 void dp_obs_output(const dp_obs_t *self, const dp_vec3_t nu, dp_vec3_t s_do, dp_vec3_t d_hat);
 
 /**
- * Advance xi (eq. 7) and, for ADO, L_hat (eq. 16) by one forward-Euler step of dt_s.
+ * Advance xi (eq. 7) and, for ADO, L_hat (eq. 16) by one forward-Euler step of dt_s. Refused (state unchanged,
+ * n_rejected counted): non-finite nu or tau_T, dt_s not in (0, +inf), or a new xi or L_hat that is not finite
+ * (the explicit step diverges for r = 1 with eps0 dt M^-1 > 2). Cost: 3 pow, three 3x3 mat-vec.
  * @param nu    measured body velocity at this sample
  * @param tau_T thruster force acting over the coming period, N, N, N m
  */

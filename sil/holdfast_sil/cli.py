@@ -2,7 +2,7 @@
 
     holdfast-sil list
     holdfast-sil run SCENARIO --out DIR [--set KEY=VALUE ...] [--variant double|float] [--record PATH]
-                                        [--transport inproc] [--plots]
+                                        [--transport KIND] [--gcs CONNECTION] [--plots]
     holdfast-sil report [--out build/report] [--jobs N] [--no-convergence]
     holdfast-sil sweep [--out build/sweep] [--jobs N] [--scheme NAME ...]
     holdfast-sil bench [--scenario case2-ftc-ado-ads] [--repeat 5]
@@ -44,8 +44,16 @@ def cmd_run(a: argparse.Namespace) -> int:
     from . import plots, runner, sim
     from .scenario import load_scenario
     scn = load_scenario(a.scenario, _parse_sets(a.set))
-    res = sim.run(scn, variant=a.variant, progress=not a.no_progress and sys.stderr.isatty(),
-                  record=Path(a.record) if a.record else None, transport=a.transport)
+    link = None
+    if a.transport != "inproc" or a.gcs:
+        from .transport.runopts import open_link  # the wire transports (docs/transports.md)
+        link = open_link(a.transport, scn, a.variant, a.gcs)
+    try:
+        res = sim.run(scn, link=link, variant=a.variant, progress=not a.no_progress and sys.stderr.isatty(),
+                      record=Path(a.record) if a.record else None, transport=a.transport)
+    finally:
+        if link is not None:
+            link.close()
     out = Path(a.out)
     m = runner.save_run(res, out)
     if a.plots:
@@ -121,7 +129,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="controller arithmetic: double (host reference) or float (target)")
     r.add_argument("--record", metavar="PATH", help="record every step's inputs/outputs for replay")
     r.add_argument("--transport", default="inproc",
-                   help="controller link: inproc (direct cffi, lockstep) or a registered transport")
+                   choices=("inproc", "virtual", "vcan", "vcan-daemon", "udp-multicast"),
+                   help="controller link: inproc (the core called directly) or the node over a wire: virtual "
+                        "(python-can in process), vcan (SocketCAN vcan0), vcan-daemon (holdfastd on vcan0), "
+                        "udp-multicast (node process, private network namespace); docs/transports.md")
+    r.add_argument("--gcs", metavar="CONNECTION",
+                   help="also send the node's MAVLink to a ground station, e.g. udpout:127.0.0.1:14550 "
+                        "(a wire transport; lockstep runs are then paced to real time)")
     r.add_argument("--plots", action="store_true", help="also write the figures this run supports")
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(fn=cmd_run)

@@ -90,7 +90,7 @@ def run(scn: Scenario, link: ControllerLink | None = None, variant: str = "doubl
         except ImportError as exc:
             raise RuntimeError("--record needs holdfast_sil/record.py (the replay recorder), which is not "
                                f"installed in this tree ({exc})") from exc
-        recorder = Recorder(record, n_thr)
+        recorder = Recorder(record, n_thr, ctrl_cfg=scn.ctrl_cfg)
     try:
         return _run(scn, link, progress, recorder)
     finally:

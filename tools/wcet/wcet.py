@@ -224,7 +224,8 @@ def search(c: Campaign, cfg: dict[str, Any], rounds: int, n_mut: int, n_proxy: i
     # random
     c.replay_case(inputs.case_random(cfg, n_episodes=max(10, n_proxy // 20), n_steps=20, seed=seed + 1))
     w = c.worst(t)[0]
-    hist.append({"stage": "random episodes", "max": int(w[0].rp.step[w[1]]), "beat": int(w[0].rp.step[w[1]]) > best_val})
+    v = int(w[0].rp.step[w[1]])
+    hist.append({"stage": "random episodes", "max": v, "beat": v > best_val})
     best_val = max(best_val, int(w[0].rp.step[w[1]]))
     # host-screened: random episodes on the host, keep the steps that need the most allocator iterations
     b = inputs.CaseBuilder("search:proxy", "host-screened episodes", cfg)
@@ -420,7 +421,8 @@ def main() -> int:
             ph["node: dp_node_tx_can drain"] = nc["tx_can"]
             ph["node: dp_node_tx_mavlink drain"] = nc["tx_mav"]
         wr, wi = c.worst(t)[0]
-        tr: dict[str, Any] = {"node": nc, "all": stats(allsteps), "per_case": per_case, "phases": ph, "worst": describe(wr, wi),
+        tr: dict[str, Any] = {"node": nc, "all": stats(allsteps), "per_case": per_case, "phases": ph,
+                              "worst": describe(wr, wi),
                               "stack_max": int(max(r.rp.stack.max() for r in runs)),
                               "top5": [describe(r, i) for r, i in c.worst(t, k=5)]}
         tr["bound"] = alloc_bound(c, t, cap)
@@ -428,14 +430,16 @@ def main() -> int:
         lo, hi = float(clock["cpi_low"]), float(clock["cpi_high"])
         tr["estimate_us"] = {"clock_hz": hz, "model": f"cycles = instructions x CPI, CPI {lo}-{hi} "
                              "(zero-wait-state memory at CPI 1; see docs/wcet.md)",
-                             "worst_low": tr["all"]["max"] * lo / hz * 1e6, "worst_high": tr["all"]["max"] * hi / hz * 1e6,
+                             "worst_low": tr["all"]["max"] * lo / hz * 1e6,
+                             "worst_high": tr["all"]["max"] * hi / hz * 1e6,
                              "bound_low": tr["bound"].get("step_bound", 0) * lo / hz * 1e6,
                              "bound_high": tr["bound"].get("step_bound", 0) * hi / hz * 1e6}
         rep["targets"][t] = tr
 
     # conformance over every case of the first target (the targets share one recording per case)
     confs = [r.conf for r in c.runs if r.target == a.targets[0] and r.conf is not None]
-    cf: dict[str, Any] = {"steps": sum(x["steps"] for x in confs), "failed_steps": sum(x["failed_steps"] for x in confs),
+    cf: dict[str, Any] = {"steps": sum(x["steps"] for x in confs),
+                          "failed_steps": sum(x["failed_steps"] for x in confs),
                           "rtol": budget["conformance"]["rtol"],
                           "atol": {k: v for k, v in budget["conformance"].items() if k != "rtol"},
                           "discrete_mismatches": {k: sum(x["discrete_mismatches"][k] for x in confs)

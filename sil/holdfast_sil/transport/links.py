@@ -262,9 +262,10 @@ class WireLink(ControllerLink):
                  channel: str | None = None, plan: WirePlan | None = None, datum: tuple[float, float] = DEFAULT_DATUM,
                  gcs: str | None = None, cmd_timeout_s: float = 0.5, engage: bool = True,
                  node_params: dict[str, float] | None = None, f_max_N: Sequence[float] | None = None,
-                 handshake_timeout_s: float = 5.0, engage_timeout_s: float = 20.0) -> None:
+                 handshake_timeout_s: float = 5.0, engage_timeout_s: float = 20.0,
+                 step_setpoint: bool = True) -> None:
         self.core = load_core(variant)
-        self.node = NodeCore(ctrl_cfg, T0_US, variant, datum=datum, params=node_params)
+        self.node = NodeCore(ctrl_cfg, T0_US, variant, datum=datum, params=_node_params(node_params, step_setpoint))
         if self.node.n_thr != n_thr:
             raise LinkError(f"node configured for {self.node.n_thr} thrusters, the world has {n_thr}")
         self.n_thr = n_thr
@@ -302,6 +303,9 @@ class WireLink(ControllerLink):
         self.engage_timeout_s = engage_timeout_s
         #: called with the world time at the start of every period (a scripted ground station, a test)
         self.on_period: Callable[[float], None] | None = None
+        #: pace exchange() to the wall clock (set for runs with an external ground station)
+        self.realtime = False
+        self._t0_wall: float | None = None
         self._closed = False
 
     # -------------------------------------------------------------------------------------------------------
@@ -393,6 +397,12 @@ class WireLink(ControllerLink):
                  f_fb: Sequence[float], alpha_fb: Sequence[float], avail_mask: int) -> int:
         if self.on_period is not None:
             self.on_period(self.k * self.dt_s)
+        if self.realtime:  # paced to the wall clock (a ground station watching): absolute deadlines t0 + k dt
+            if self._t0_wall is None:
+                self._t0_wall = time.monotonic()
+            rem = self._t0_wall + self.k * self.dt_s - time.monotonic()
+            if rem > 0:
+                time.sleep(rem)
         st = self._period(self.k * self.dt_s, eta, nu, eta_d, f_fb, alpha_fb, avail_mask)
         self.k += 1
         return st
@@ -436,7 +446,8 @@ class DaemonLink(ControllerLink):
                  plan: WirePlan | None = None, datum: tuple[float, float] = DEFAULT_DATUM, gcs: str | None = None,
                  cmd_timeout_s: float = 0.5, engage: bool = True, node_params: dict[str, float] | None = None,
                  f_max_N: Sequence[float] | None = None, start_timeout_s: float = 60.0,
-                 engage_timeout_s: float = 30.0, extra_args: Sequence[str] = (), check_config: bool = True) -> None:
+                 engage_timeout_s: float = 30.0, extra_args: Sequence[str] = (), check_config: bool = True,
+                 step_setpoint: bool = True) -> None:
         self.core = load_core(variant)
         self.n_thr = n_thr
         self.dt_s = float(ctrl_cfg["dt_s"])
@@ -469,7 +480,7 @@ class DaemonLink(ControllerLink):
             self.mav.peers.append(("127.0.0.1", self.node_port))
             args = ["--mav-bind", f"127.0.0.1:{self.node_port}", "--datum", f"{datum[0]:.7f},{datum[1]:.7f}",
                     "--stats", str(self.stats_path)]
-            for name, value in (node_params or {}).items():
+            for name, value in _node_params(node_params, step_setpoint).items():
                 args += ["--param", f"{name}={value:g}"]
             if gcs:
                 host, port = _gcs_peer(gcs)
@@ -643,6 +654,15 @@ class DaemonLink(ControllerLink):
             if getattr(self, "_log", None) is not None:
                 self._log.close()
             self.tmp.cleanup()
+
+
+def _node_params(params: dict[str, float] | None, step_setpoint: bool) -> dict[str, float]:
+    """Node parameters of a SIL run. step_setpoint: the node's setpoint jumps to a new target, as the
+    scenarios' eta_d does in the paper (SP_SPEED = SP_YAWRATE = 0; the node's own default moves it at
+    0.5 m/s and 0.02 rad/s, docs/transports.md D-TRN-3)."""
+    out = {"SP_SPEED": 0.0, "SP_YAWRATE": 0.0} if step_setpoint else {}
+    out.update(params or {})
+    return out
 
 
 def config_differences(ctrl_cfg: dict[str, Any]) -> list[str]:

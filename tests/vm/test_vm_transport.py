@@ -1,0 +1,175 @@
+"""On a real SocketCAN vcan0 inside the test VM (make test-vcan; tools/vm/vm-run runs tests/vm/run-tests.sh).
+
+(a) the in-process node (cffi) over vcan0 with the SIL ship, lockstep: the same run as over python-can's virtual
+    bus, bit for bit (the handshake makes the kernel bus deterministic);
+(b) holdfastd as its own process over vcan0 + UDP MAVLink, real time: it holds the ship on station, a ground
+    station downloads the parameters, changes a gain and moves the setpoint, a drive stops answering mid-run,
+    and on SIGTERM every thruster gets a zero-thrust command;
+(c) everything (b) put on vcan0, captured by candump (can-utils), decodes with cantools against the DBC with
+    good CRCs and gap-free alive counters.
+
+Python runs 15-40 times slower here than on the host: runs are short, every wait is a handshake with a timeout.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as mav2
+
+from holdfast_sil import scenario, sim
+from holdfast_sil.transport import DaemonLink, WireFault, WireLink, WirePlan
+from holdfast_sil.transport.thruster_drive import CMD_ID0, FB_ID0, NODE_STATUS_ID, crc8_j1850, load_dbc
+
+ETA0 = [10.0, 10.0, 10.0]
+
+
+def station(duration_s: float, sea: str = "2") -> scenario.Scenario:
+    return scenario.build({"name": "vm-station", "duration_s": duration_s, "seed": 3, "physics_hz": 50.0,
+                           "initial": {"eta": ETA0}, "setpoint": {"eta_d": ETA0}, "sea": {"case": sea},
+                           "thrusters": {"apply": "thrusters"}})
+
+
+def test_a_inprocess_node_over_vcan0_equals_virtual():
+    scn = station(15.0)
+    runs = {}
+    for kind in ("virtual", "socketcan"):
+        link = WireLink(scn.ctrl_cfg, len(scn.specs), "double", can_kind=kind,
+                        channel="vcan0" if kind == "socketcan" else None)
+        try:
+            t0 = time.monotonic()
+            runs[kind] = (sim.run(scn, link=link), link.counters(), time.monotonic() - t0)
+        finally:
+            link.close()
+    (rv, cv, wv), (rs, cs, ws) = runs["virtual"], runs["socketcan"]
+    e = rs.error()
+    print(f"\n(a) cffi node over vcan0: {scn.duration_s:g} s in {ws:.1f} s (virtual {wv:.1f} s); "
+          f"max position error {np.hypot(e[:, 0], e[:, 1]).max():.3f} m")
+    assert np.array_equal(rs.eta, rv.eta) and np.array_equal(rs.out["f_cmd_N"], rv.out["f_cmd_N"])
+    assert cs["drive_cmd_ok"] == cv["drive_cmd_ok"] > 0 and cs["node_mode"] == 1
+    assert cs["drive_cmd_crc"] == 0 and all(cs[f"node_thr{i}_n_fb_crc"] == 0 for i in range(4))
+
+
+def _can_receivers() -> int:
+    return sum(1 for ln in Path("/proc/net/can/rcvlist_all").read_text().splitlines()
+               if ln.strip().startswith("vcan0 "))
+
+
+@pytest.fixture(scope="module")
+def daemon_run(tmp_path_factory):
+    """One real-time run of holdfastd with a GCS session and a drive failure, candump recording the bus."""
+    tmp = tmp_path_factory.mktemp("vcan")
+    dump_path = tmp / "candump.log"
+    before = _can_receivers()
+    dump_fh = open(dump_path, "w")  # noqa: SIM115 - closed below
+    dump = subprocess.Popen(["candump", "-L", "vcan0"], stdout=dump_fh, stderr=subprocess.STDOUT)
+    t_end = time.monotonic() + 30.0
+    while _can_receivers() <= before:  # handshake: candump's socket is on vcan0
+        assert dump.poll() is None and time.monotonic() < t_end, "candump did not open vcan0"
+        time.sleep(0.01)
+    scn = station(30.0, sea="1")
+    target = (10.5, 10.0, math.radians(10.0))
+    seen: dict[str, object] = {}
+    plan = WirePlan([WireFault("thruster_silent", 20.0, None, thruster=3)])
+    link = DaemonLink(scn.ctrl_cfg, len(scn.specs), "double", program="holdfastd", can_kind="socketcan",
+                      channel="vcan0", plan=plan)
+    try:
+        gcs = link.attach_gcs()
+
+        def script(t: float) -> None:
+            gcs.poll()
+            if abs(t - 0.5) < 1e-6:
+                gcs.request_params()
+            elif abs(t - 6.0) < 1e-6:
+                seen["type"] = None if gcs.heartbeat is None else int(gcs.heartbeat.type)
+                seen["params"], seen["param_count"] = len(gcs.params), gcs.param_count
+                seen["k1x"] = gcs.params["LAW_K1_X"].value if "LAW_K1_X" in gcs.params else None
+                gcs.set_param("LAW_K1_X", 0.06)
+                gcs.reposition(*target)
+            elif abs(t - 9.0) < 1e-6:
+                seen["k1x_echo"] = gcs.params["LAW_K1_X"].value
+                seen["ack"] = gcs.ack_for(mav2.MAV_CMD_DO_REPOSITION)
+
+        link.on_period = script
+        t0 = time.monotonic()
+        res = sim.run(scn, link=link)
+        wall = time.monotonic() - t0
+        stats = link.stop()
+        seen["texts"] = list(gcs.statustexts) + list(link.world.op.statustexts)
+        counters = link.counters()
+        drives = [(d.enable, d.f_sp_N, d.last_counter) for d in link.world.drives.drives]
+    finally:
+        link.close()
+        dump.terminate()
+        dump.wait(timeout=10)
+        dump_fh.close()
+    return {"res": res, "wall": wall, "stats": stats, "seen": seen, "counters": counters, "drives": drives,
+            "target": target, "dump": dump_path.read_text().splitlines(), "late": link.late,
+            "periods": link.k, "max_late_s": link.max_late_s}
+
+
+def test_b_holdfastd_holds_station_and_serves_the_gcs(daemon_run):
+    r = daemon_run
+    res, seen, st = r["res"], r["seen"], r["stats"]
+    e = res.eta - np.array(r["target"])
+    d = np.hypot(e[:, 0], e[:, 1])
+    fault = res.t >= 20.0
+    settled = (res.t >= 15.0) & (res.t < 20.0)
+    print(f"\n(b) holdfastd over vcan0: {res.t[-1]:g} s in {r['wall']:.1f} s, late periods {r['late']} of "
+          f"{r['periods']} (max {r['max_late_s'] * 1e3:.0f} ms); daemon ticks {st['ticks']}, overruns "
+          f"{st['overruns']}, max work {st['max_work_us']:.0f} us, max lateness {st['max_late_us']:.0f} us; "
+          f"error to the moved setpoint 15-20 s max {d[settled].max():.3f} m, after THR4 failed (20-30 s) "
+          f"max {d[fault].max():.3f} m")
+    assert seen["type"] == mav2.MAV_TYPE_SURFACE_BOAT
+    assert seen["params"] == seen["param_count"] > 0
+    assert seen["k1x"] == pytest.approx(0.055, rel=1e-6) and seen["k1x_echo"] == pytest.approx(0.06, rel=1e-6)
+    assert seen["ack"] == mav2.MAV_RESULT_ACCEPTED
+    assert d[settled].max() < 0.4 and d[fault].max() < 0.6
+    assert st["overruns"] == 0 and st["node"]["mode"] == 1 and st["node"]["n_param_set_ok"] == 1
+    assert st["thrusters"][3]["available"] == 0 and st["thrusters"][3]["reason"] == 2  # THR4: feedback timeout
+    assert any("THR4 unavailable" in t for _, t in seen["texts"])
+    assert r["late"] <= 0.1 * r["periods"]
+    # SIGTERM: every drive's last accepted command is disabled, zero thrust
+    assert st["stop_frames"] == 4
+    assert all(not en and f == 0.0 for en, f, _ in r["drives"][:3])
+
+
+LINE = re.compile(r"^\((\d+\.\d+)\) vcan0 ([0-9A-F]{3})#([0-9A-F]*)$")
+
+
+def test_c_candump_capture_decodes_with_cantools(daemon_run):
+    db = load_dbc()
+    frames = []
+    for ln in daemon_run["dump"]:
+        m = LINE.match(ln.strip())
+        assert m, f"unexpected candump line {ln!r}"
+        frames.append((int(m.group(2), 16), bytes.fromhex(m.group(3))))
+    ids = {fid for fid, _ in frames}
+    assert ids <= {NODE_STATUS_ID, *range(CMD_ID0, CMD_ID0 + 4), *range(FB_ID0, FB_ID0 + 4)}
+    last: dict[int, int] = {}
+    n_by_id: dict[int, int] = {}
+    for fid, data in frames:
+        assert len(data) == 8 and data[0] == crc8_j1850(fid, data)
+        sig = db.decode_message(fid, data)
+        c = int(sig["COUNTER"])
+        if fid in last:
+            assert c == (last[fid] + 1) % 16, f"id {fid:#x}: counter {last[fid]} -> {c} (vcan0 lost nothing)"
+        last[fid] = c
+        n_by_id[fid] = n_by_id.get(fid, 0) + 1
+    print(f"\n(c) candump: {len(frames)} frames decoded, per id: " +
+          ", ".join(f"{k:#x}: {v}" for k, v in sorted(n_by_id.items())))
+    # the node's last word to every thruster: disabled, zero thrust (holdfastd's SIGTERM path)
+    for k in range(4):
+        cmds = [d for fid, d in frames if fid == CMD_ID0 + k]
+        sig = db.decode_message(CMD_ID0 + k, cmds[-1])
+        assert sig["ENABLE"] == 0 and sig["THRUST_SP"] == 0
+    # the node status says AUTO in the run, and the failed drive (THR4) fell silent
+    st = [db.decode_message(NODE_STATUS_ID, d) for fid, d in frames if fid == NODE_STATUS_ID]
+    assert any(s["MODE"] == 1 for s in st) and st[-1]["AVAIL_MASK"] == 0b0111
+    assert n_by_id[FB_ID0 + 3] < n_by_id[FB_ID0]
