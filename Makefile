@@ -29,6 +29,7 @@ include mk/py.mk
 -include mk/node.mk
 -include mk/vm.mk
 -include mk/linux.mk
+-include mk/bench.mk
 
 .PHONY: help test clean
 help:

@@ -20,3 +20,19 @@ $(HOLDFASTD): $(LINUX_OBJ) $(BUILD)/host-float/libholdfast_node.a $(BUILD)/host-
 
 .PHONY: holdfastd
 holdfastd: $(HOLDFASTD)
+
+# On the host (no CAN in this kernel): the daemon must refuse what it cannot use, with a reason and status 1.
+.PHONY: test-holdfastd
+test-holdfastd: $(HOLDFASTD)
+	@set -e; \
+	out=$$($(HOLDFASTD) --can hfnope0 --duration-s 1 2>&1) && { echo "holdfastd ran without its CAN interface"; exit 1; }; \
+	echo "$$out" | grep -q "cannot open SocketCAN hfnope0" || { echo "unexpected: $$out"; exit 1; }; \
+	out=$$($(HOLDFASTD) --frobnicate 2>&1) && { echo "holdfastd accepted an unknown option"; exit 1; }; \
+	echo "$$out" | grep -q "unknown option --frobnicate"; \
+	out=$$($(HOLDFASTD) --datum 95,0 2>&1) && { echo "holdfastd accepted a datum at 95 deg"; exit 1; }; \
+	echo "$$out" | grep -q "out of range"; \
+	out=$$($(HOLDFASTD) --param LAW_K1_X=1000 --can hfnope0 2>&1) && { echo "holdfastd accepted K1 = 1000"; exit 1; }; \
+	echo "$$out" | grep -q "parameter LAW_K1_X = 1000 refused"; \
+	echo "test-holdfastd: refuses a missing interface, an unknown option, a bad datum, an out-of-range parameter"
+
+TEST_TARGETS += test-holdfastd

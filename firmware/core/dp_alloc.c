@@ -233,8 +233,8 @@ static dp_real_t al_steer(const dp_alloc_t *self, uint8_t i, const dp_real_t *ta
 /* ---- 3x3 symmetric pseudo-inverse (init only) -------------------------------------------------------------- */
 
 /**
- * out = pinv(M) (M not modified) for symmetric PSD 3x3 M by cyclic Jacobi rotations (<= DP_ALLOC_JACOBI_SWEEPS sweeps of 3
- * rotations), eigenvalues below DP_ALLOC_PINV_REL * lambda_max set to zero. M = V diag(l) V^T.
+ * out = pinv(M) (M not modified) for symmetric PSD 3x3 M by cyclic Jacobi rotations (<= DP_ALLOC_JACOBI_SWEEPS
+ * sweeps of 3 rotations), eigenvalues below DP_ALLOC_PINV_REL * lambda_max set to zero. M = V diag(l) V^T.
  */
 static void al_pinv3_sym(dp_real_t M[DP_DOF][DP_DOF], dp_real_t out[DP_DOF][DP_DOF])
 {

@@ -40,10 +40,10 @@ typedef struct {
 
 /** One azimuth thruster: geometry and limits (eq. 44). */
 typedef struct {
-    dp_real_t x_m;               /**< longitudinal position from the origin of the body frame, m (+ forward) */
-    dp_real_t y_m;               /**< lateral position, m (+ starboard) */
+    dp_real_t x_m;               /**< longitudinal position from the body origin, m (+ forward), |x| <= 1e3 */
+    dp_real_t y_m;               /**< lateral position, m (+ starboard), |y| <= 1e3 */
     dp_real_t f_min_N;           /**< minimum thrust, N, >= 0 (fixed-pitch, unidirectional) */
-    dp_real_t f_max_N;           /**< maximum thrust, N, > f_min_N (reference ship: 65e3) */
+    dp_real_t f_max_N;           /**< maximum thrust, N, in (f_min_N, 1e7] (reference ship: 65e3) */
     dp_real_t df_up_N_s;         /**< thrust rise rate limit, N/s, > 0 */
     dp_real_t df_dn_N_s;         /**< thrust fall rate limit, N/s, > 0 */
     dp_real_t dalpha_max_rad_s;  /**< azimuth slew rate limit, rad/s, > 0 */
@@ -62,7 +62,7 @@ typedef struct {
     dp_real_t U[DP_N_THR_MAX];                /**< eq. 42 U (diagonal) on dalpha^2 (rad^2), each in (0, 1e6] */
     dp_real_t W[DP_DOF];                      /**< eq. 42 W (diagonal) on (s/tau_ref)^2, each in (0, 1e9] */
     uint16_t max_iter;                        /**< active-set iteration cap, 1..DP_ALLOC_ITER_MAX */
-    dp_real_t f_turn_N;                       /**< idle threshold and linearisation floor f_lin, N, >= 0 */
+    dp_real_t f_turn_N;                       /**< idle threshold and linearisation floor f_lin, N, in [0, min f_max) */
 } dp_alloc_cfg_t;
 
 /** The QP of one step, exposed so that independent solvers can check the allocator (tests/). */

@@ -19,6 +19,12 @@
 
 #include <string.h>
 
+/** Upper ends of the accepted input limits (dp_ctrl_limits_t); the node's parameter table uses the same. */
+#define DP_CTRL_POS_ERR_MAX_M DP_R(1.0e5)
+#define DP_CTRL_SPEED_MAX_M_S DP_R(100.0)
+#define DP_CTRL_YAW_RATE_MAX_RAD_S DP_R(10.0)
+#define DP_CTRL_ANGLE_MAX_RAD DP_R(1.0e5)
+
 DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 8192u, ctrl_state_fits_8k);
 
 /* ---------------------------------------------------------------------------------------------------------------- */
@@ -39,9 +45,32 @@ static dp_status_t check_limits(const dp_ctrl_limits_t *lim)
     if (!dp_all_finite(v, 4u)) {
         return DP_ERR_NANINF;
     }
-    if (!(lim->pos_err_max_m > DP_R(0.0)) || !(lim->speed_max_m_s > DP_R(0.0)) ||
-        !(lim->yaw_rate_max_rad_s > DP_R(0.0)) || !(lim->angle_max_rad >= DP_PI)) {
+    if (!(lim->pos_err_max_m > DP_R(0.0)) || (lim->pos_err_max_m > DP_CTRL_POS_ERR_MAX_M) ||
+        !(lim->speed_max_m_s > DP_R(0.0)) || (lim->speed_max_m_s > DP_CTRL_SPEED_MAX_M_S) ||
+        !(lim->yaw_rate_max_rad_s > DP_R(0.0)) || (lim->yaw_rate_max_rad_s > DP_CTRL_YAW_RATE_MAX_RAD_S) ||
+        !(lim->angle_max_rad >= DP_PI) || (lim->angle_max_rad > DP_CTRL_ANGLE_MAX_RAD)) {
         return DP_ERR_INVAL;
+    }
+    return DP_OK;
+}
+
+/*
+ * The explicit Euler step of eq. (7) moves s_do by dt M^-1 eps0 sgn^r(s_do) per period (diagonal part). With
+ * c_i = dt eps0_i (M^-1)_ii <= 1 the overshoot band of that term is |s_do_i| <= (c_i / 2)^(1 / (1 - r)) < 1 m/s
+ * (rad/s) for r < 1, and for r = 1 the step is a contraction; above it (r = 1, c_i > 2) xi diverges
+ * geometrically. Refused: c_i > 1 for an observer that runs (D-OBS-6). Cost: 3 multiplies.
+ */
+static dp_status_t check_obs_step(const dp_ctrl_t *self, const dp_obs_cfg_t *obs, dp_real_t dt_s)
+{
+    int i;
+    if (obs->kind == DP_OBS_NONE) {
+        return DP_OK;
+    }
+    for (i = 0; i < DP_DOF; ++i) {
+        /* c_i = dt eps0_i (M^-1)_ii <= 1 */
+        if (dt_s * obs->eps0[i] * DP_FABS(self->model.Minv[i][i]) > DP_R(1.0)) {
+            return DP_ERR_INVAL;
+        }
     }
     return DP_OK;
 }
@@ -71,6 +100,10 @@ dp_status_t dp_ctrl_init(dp_ctrl_t *self, const dp_ctrl_cfg_t *cfg)
         return st;
     }
     st = dp_obs_init(&self->obs, &cfg->obs, &self->model);
+    if (st != DP_OK) {
+        return st;
+    }
+    st = check_obs_step(self, &cfg->obs, cfg->dt_s);
     if (st != DP_OK) {
         return st;
     }
@@ -117,7 +150,10 @@ static int inputs_finite(const dp_ctrl_t *self, const dp_ctrl_in_t *in)
            dp_all_finite(in->f_fb_N, n) && dp_all_finite(in->alpha_fb_rad, n);
 }
 
-/** Range check of finite inputs against cfg.limits and the thrusters' magnitude limits (feedback up to 1.5 f_max). */
+/**
+ * Range check of finite inputs against cfg.limits (eta_d_ddot: |a| dt <= the rate limit) and the thrusters'
+ * magnitude limits (feedback up to 1.5 f_max).
+ */
 static int inputs_in_range(const dp_ctrl_t *self, const dp_ctrl_in_t *in)
 {
     const dp_ctrl_limits_t *lim = &self->limits;
@@ -134,6 +170,12 @@ static int inputs_in_range(const dp_ctrl_t *self, const dp_ctrl_in_t *in)
     }
     if ((DP_FABS(in->eta_d_dot[0]) > lim->speed_max_m_s) || (DP_FABS(in->eta_d_dot[1]) > lim->speed_max_m_s) ||
         (DP_FABS(in->eta_d_dot[2]) > lim->yaw_rate_max_rad_s)) {
+        return 0;
+    }
+    /* a setpoint acceleration that takes its rate from 0 to the rate limit in less than one period */
+    if ((DP_FABS(in->eta_d_ddot[0]) * self->dt_s > lim->speed_max_m_s) ||
+        (DP_FABS(in->eta_d_ddot[1]) * self->dt_s > lim->speed_max_m_s) ||
+        (DP_FABS(in->eta_d_ddot[2]) * self->dt_s > lim->yaw_rate_max_rad_s)) {
         return 0;
     }
     if ((DP_FABS(in->eta[2]) > lim->angle_max_rad) || (DP_FABS(in->eta_d[2]) > lim->angle_max_rad)) {
@@ -197,12 +239,12 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
     /* 1. validate: a rejected input changes no state and yields the safe command */
     DP_PHASE_MARK(DP_PHASE_VALIDATE);
     if (!inputs_finite(self, in)) {
-        self->n_rej_naninf++;
+        dp_count(&self->n_rej_naninf);
         safe_output(self, out);
         return DP_ERR_NANINF;
     }
     if (!inputs_in_range(self, in)) {
-        self->n_rej_range++;
+        dp_count(&self->n_rej_range);
         safe_output(self, out);
         return DP_ERR_RANGE;
     }
@@ -237,17 +279,18 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
         out->alloc_iter = info.iterations;
         out->alloc_converged = info.converged;
         dp_vcopy(out->tau_alloc, info.tau_achieved);
-        if (ast == DP_ERR_NOT_CONVERGED) {
-            self->n_alloc_cap++;
+        if ((ast == DP_ERR_NOT_CONVERGED) || (ast == DP_ERR_SINGULAR)) {
+            /* the allocator returned its last feasible iterate (and has adopted it as f0, alpha0): emit it */
+            dp_count(&self->n_alloc_cap);
             out->flags |= DP_CTRL_FLAG_ALLOC_CAP;
-            st = DP_ERR_NOT_CONVERGED;
+            st = ast;
         } else if (ast == DP_ERR_NO_THRUSTER) {
-            self->n_no_thruster++;
+            dp_count(&self->n_no_thruster);
             out->flags |= DP_CTRL_FLAG_NO_THR;
             st = DP_ERR_NO_THRUSTER;
         } else if (ast != DP_OK) {
-            /* the law's output is clamped and finite, so this is unreachable; hold the command as for bad input */
-            self->n_rej_naninf++;
+            /* DP_ERR_INVAL / DP_ERR_NANINF: unreachable (tau_c is clamped and finite); hold as for bad input */
+            dp_count(&self->n_rej_naninf);
             safe_output(self, out);
             return ast;
         }
@@ -272,16 +315,24 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
 
     /* 6. state updates: observer (eqs. 7, 16), ADS (eq. 29), law integrals (eqs. 32, 47) */
     DP_PHASE_MARK(DP_PHASE_UPDATE);
-    dp_obs_update(&self->obs, in->nu, tau_T, self->dt_s);
-    if (use_ads) {
-        dp_ads_update(&self->ads, tau_T, sig.tau_c, self->dt_s);
+    {
+        /* a module that refuses its update (non-finite internal signal) holds its state: flag and count it */
+        const uint32_t n_rej = self->obs.n_rejected + self->ads.n_rejected + self->law.n_rejected;
+        dp_obs_update(&self->obs, in->nu, tau_T, self->dt_s);
+        if (use_ads) {
+            dp_ads_update(&self->ads, tau_T, sig.tau_c, self->dt_s);
+        }
+        dp_law_update(&self->law, &sig, self->dt_s);
+        if (self->obs.n_rejected + self->ads.n_rejected + self->law.n_rejected != n_rej) {
+            dp_count(&self->n_upd_rejected);
+            out->flags |= DP_CTRL_FLAG_UPD_REJECTED;
+        }
     }
-    dp_law_update(&self->law, &sig, self->dt_s);
 
     dp_vcopy(self->tau_c_prev, sig.tau_c);
     memcpy(self->f_cmd_prev_N, out->f_cmd_N, sizeof(self->f_cmd_prev_N));
     memcpy(self->alpha_cmd_prev_rad, out->alpha_cmd_rad, sizeof(self->alpha_cmd_prev_rad));
-    self->n_steps++;
+    dp_count(&self->n_steps);
 
     /* 7. telemetry */
     dp_vcopy(out->tau_c, sig.tau_c);
@@ -308,6 +359,9 @@ dp_status_t dp_ctrl_reset(dp_ctrl_t *self, const dp_ctrl_in_t *in)
     }
     if (!inputs_finite(self, in)) {
         return DP_ERR_NANINF;
+    }
+    if (!inputs_in_range(self, in)) {
+        return DP_ERR_RANGE;
     }
     dp_obs_reset(&self->obs, in->nu);
     dp_ads_reset(&self->ads);

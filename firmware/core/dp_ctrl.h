@@ -4,7 +4,8 @@
  *        thruster commands out (paper Figure 2).
  *
  * Order inside dp_ctrl_step (all at sample k, period dt):
- *   1. validate every input (finite, in range); on failure: no state changes, output = safe command (below);
+ *   1. validate every input (finite, in range; dp_ctrl_limits_t); on failure: no state changes, output = safe
+ *      command (below);
  *   2. tau_T = B(alpha_fb) f_fb from thruster feedback (eq. 43), or the previous tau_c when allocation is off
  *      (section 4.1: tau_T = tau_c);
  *   3. observer output s_do, d_hat (eqs. 7, 8);
@@ -31,10 +32,11 @@
 
 /** Input ranges: finite values outside these are rejected with DP_ERR_RANGE. */
 typedef struct {
-    dp_real_t pos_err_max_m;  /**< max |x - x_d|, |y - y_d|, m, > 0 (default 1e3) */
-    dp_real_t speed_max_m_s;  /**< max |u|, |v|, m/s, > 0 (default 20) */
-    dp_real_t yaw_rate_max_rad_s; /**< max |r|, rad/s, > 0 (default 1) */
-    dp_real_t angle_max_rad;  /**< max |psi|, |psi_d|, |alpha_fb|, rad, >= pi (default 1e3: accepts unwrapped) */
+    dp_real_t pos_err_max_m;  /**< max |x - x_d|, |y - y_d|, m, in (0, 1e5] (default 1e3) */
+    dp_real_t speed_max_m_s;  /**< max |u|, |v|, |x_d_dot|, |y_d_dot|, and dt |x_d_ddot|, dt |y_d_ddot|, m/s,
+                                   in (0, 100] (default 20) */
+    dp_real_t yaw_rate_max_rad_s; /**< max |r|, |psi_d_dot| and dt |psi_d_ddot|, rad/s, in (0, 10] (default 1) */
+    dp_real_t angle_max_rad;  /**< max |psi|, |psi_d|, |alpha_fb|, rad, in [pi, 1e5] (default 1e3: unwrapped ok) */
 } dp_ctrl_limits_t;
 
 /** Complete controller configuration. */
@@ -67,6 +69,8 @@ typedef struct {
 #define DP_CTRL_FLAG_SATURATED  (1u << 2) /**< allocation residual > 1 % of tau_ref on some axis */
 #define DP_CTRL_FLAG_TAU_CLAMP  (1u << 3) /**< law safety clamp acted */
 #define DP_CTRL_FLAG_NO_THR     (1u << 4) /**< no thruster available */
+#define DP_CTRL_FLAG_UPD_REJECTED (1u << 5) /**< observer, ADS or law refused its state update (non-finite
+                                               internal signal): that module's state was held this step */
 
 /** Outputs of one step: commands plus every internal signal for telemetry. */
 typedef struct {
@@ -105,13 +109,15 @@ typedef struct {
     uint32_t n_steps;         /**< accepted steps */
     uint32_t n_rej_naninf;    /**< steps rejected: non-finite input */
     uint32_t n_rej_range;     /**< steps rejected: finite input out of range */
-    uint32_t n_alloc_cap;     /**< steps where the allocator hit its cap */
+    uint32_t n_alloc_cap;     /**< steps where the allocator hit its cap (or returned DP_ERR_SINGULAR) */
     uint32_t n_no_thruster;   /**< steps with no thruster available */
+    uint32_t n_upd_rejected;  /**< steps where a module refused its state update (DP_CTRL_FLAG_UPD_REJECTED) */
 } dp_ctrl_t;
 
 /**
- * Validate every field of cfg (via each module's init) and initialise all states as the paper does
- * (xi = 0, chi = 0, integrals 0). The previous command is zero thrust, azimuth 0.
+ * Validate every field of cfg (via each module's init; cfg.alloc only when alloc_enable = 1, since it is unused
+ * otherwise), plus the observer's Euler step bound dt eps0_i (M^-1)_ii <= 1 (D-OBS-6), and initialise all states
+ * as the paper does (xi = 0, chi = 0, integrals 0). The previous command is zero thrust, azimuth 0.
  * @return DP_OK or the first error found (DP_ERR_INVAL, DP_ERR_NANINF, DP_ERR_RANGE, DP_ERR_SINGULAR);
  *         on error self is left not initialised (dp_ctrl_step returns DP_ERR_STATE).
  */
@@ -119,18 +125,26 @@ dp_status_t dp_ctrl_init(dp_ctrl_t *self, const dp_ctrl_cfg_t *cfg);
 
 /**
  * Bumpless engage: observer xi = nu, chi = 0, law states zeroed, previous command = thruster feedback.
- * @return DP_OK, DP_ERR_STATE, DP_ERR_NANINF (nothing changed).
+ * The input is validated as in dp_ctrl_step. Counters are kept.
+ * @return DP_OK, DP_ERR_STATE, DP_ERR_INVAL (NULL), DP_ERR_NANINF or DP_ERR_RANGE (nothing changed).
  */
 dp_status_t dp_ctrl_reset(dp_ctrl_t *self, const dp_ctrl_in_t *in);
 
 /**
  * One control period. See the file comment for the order and the safe command.
- * @return DP_OK; DP_ERR_NOT_CONVERGED (allocator cap hit; output valid); DP_ERR_NO_THRUSTER (all f = 0);
- *         DP_ERR_NANINF / DP_ERR_RANGE (input rejected, safe command, state unchanged); DP_ERR_STATE; DP_ERR_INVAL.
+ * Every accepted step's commands are finite and meet every thruster limit of eq. (44); a non-finite internal
+ * signal never reaches a state (the module refuses its update: DP_CTRL_FLAG_UPD_REJECTED).
+ * @return DP_OK; DP_ERR_NOT_CONVERGED (allocator cap hit; output valid); DP_ERR_SINGULAR (allocator's reduced
+ *         Hessian not positive definite: output is its last feasible iterate, flagged as a cap hit; unreachable for
+ *         an accepted configuration, D-ALLOC-5); DP_ERR_NO_THRUSTER (all f = 0); DP_ERR_NANINF / DP_ERR_RANGE
+ *         (input rejected, safe command, state unchanged); DP_ERR_STATE; DP_ERR_INVAL.
  */
 dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t *out);
 
-/** Fill cfg with the paper's reference ship, gains and holdfast's default limits (generated from config/holdfast.toml by tools/gen_config.py). */
+/**
+ * Fill cfg with the paper's reference ship, gains and holdfast's default limits (generated from
+ * config/holdfast.toml by tools/gen_config.py).
+ */
 void dp_ctrl_default_cfg(dp_ctrl_cfg_t *cfg);
 
 #endif /* DP_CTRL_H */

@@ -14,7 +14,6 @@ import math
 import sys
 
 import numpy as np
-
 from holdfast_sil import scenario, sim
 from holdfast_sil.transport import DaemonLink
 from holdfast_sil.transport.can_bus import in_private_netns

@@ -11,7 +11,6 @@ import random
 
 import can
 import pytest
-
 from holdfast_sil.transport import can_bus
 from holdfast_sil.transport.thruster_drive import (
     CMD_ID0,

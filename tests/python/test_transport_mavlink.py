@@ -10,8 +10,6 @@ import math
 import random
 
 import pytest
-from pymavlink.dialects.v20 import common as mav2
-
 from holdfast_sil.transport.mavlink import (
     DEFAULT_DATUM,
     MavCodec,
@@ -22,6 +20,7 @@ from holdfast_sil.transport.mavlink import (
     local_to_global,
     metres_per_degree,
 )
+from pymavlink.dialects.v20 import common as mav2
 
 
 def test_memory_link_is_a_lossless_pipe():

@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from holdfast_sil.transport.can_bus import netns_command
 
 HERE = Path(__file__).resolve().parent

@@ -17,10 +17,9 @@ import math
 
 import numpy as np
 import pytest
-from pymavlink.dialects.v20 import common as mav2
-
 from holdfast_sil import scenario, sim
 from holdfast_sil.transport import WireFault, WireLink, WirePlan
+from pymavlink.dialects.v20 import common as mav2
 
 ETA0 = [10.0, 10.0, 10.0]  # x m, y m, psi deg: on station from the start
 
@@ -134,7 +133,7 @@ def test_ground_station_session():
     d = np.hypot(e[late, 0], e[late, 1])
     print(f"\nGCS moved the setpoint by {math.hypot(5, 2):.2f} m at t = 20 s: error over 170-200 s max {d.max():.3f} m")
     assert d.max() < 0.5 and np.abs(e[late, 2]).max() < math.radians(1.0)
-    assert c["node_n_param_set_rejected"] == 0
+    assert c["node_n_param_set_ok"] == 1 and c["node_n_param_set_rejected"] == 0
 
 
 def _during(res, t0, t1):

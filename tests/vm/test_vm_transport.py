@@ -15,17 +15,17 @@ from __future__ import annotations
 
 import math
 import re
+import signal
 import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from pymavlink.dialects.v20 import common as mav2
-
 from holdfast_sil import scenario, sim
 from holdfast_sil.transport import DaemonLink, WireFault, WireLink, WirePlan
 from holdfast_sil.transport.thruster_drive import CMD_ID0, FB_ID0, NODE_STATUS_ID, crc8_j1850, load_dbc
+from pymavlink.dialects.v20 import common as mav2
 
 ETA0 = [10.0, 10.0, 10.0]
 
@@ -100,7 +100,7 @@ def daemon_run(tmp_path_factory):
         t0 = time.monotonic()
         res = sim.run(scn, link=link)
         wall = time.monotonic() - t0
-        stats = link.stop()
+        stats = link.stop(signal.SIGINT)  # the operator's Ctrl-C, in AUTO under thrust
         seen["texts"] = list(gcs.statustexts) + list(link.world.op.statustexts)
         counters = link.counters()
         drives = [(d.enable, d.f_sp_N, d.last_counter) for d in link.world.drives.drives]
@@ -164,11 +164,15 @@ def test_c_candump_capture_decodes_with_cantools(daemon_run):
         n_by_id[fid] = n_by_id.get(fid, 0) + 1
     print(f"\n(c) candump: {len(frames)} frames decoded, per id: " +
           ", ".join(f"{k:#x}: {v}" for k, v in sorted(n_by_id.items())))
-    # the node's last word to every thruster: disabled, zero thrust (holdfastd's SIGTERM path)
+    # the node's last word to every thruster: disabled, zero thrust (holdfastd's SIGINT path); just before it,
+    # the healthy thrusters were enabled and pushing
     for k in range(4):
         cmds = [d for fid, d in frames if fid == CMD_ID0 + k]
         sig = db.decode_message(CMD_ID0 + k, cmds[-1])
         assert sig["ENABLE"] == 0 and sig["THRUST_SP"] == 0
+        if k < 3:
+            before = db.decode_message(CMD_ID0 + k, cmds[-2])
+            assert before["ENABLE"] == 1 and before["THRUST_SP"] > 0
     # the node status says AUTO in the run, and the failed drive (THR4) fell silent
     st = [db.decode_message(NODE_STATUS_ID, d) for fid, d in frames if fid == NODE_STATUS_ID]
     assert any(s["MODE"] == 1 for s in st) and st[-1]["AVAIL_MASK"] == 0b0111

@@ -607,10 +607,11 @@ class DaemonLink(ControllerLink):
         self.k += 1
         return 0
 
-    def stop(self, timeout_s: float = 30.0) -> dict[str, Any]:
-        """SIGTERM the node process, wait for it, read its stats; drain the bus (its last frames)."""
+    def stop(self, sig: int = signal.SIGTERM, timeout_s: float = 30.0) -> dict[str, Any]:
+        """Signal the node process (SIGTERM or SIGINT), wait for it, read its stats; drain the bus (its last
+        frames: the zero-thrust commands)."""
         if self.proc is not None and self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
+            self.proc.send_signal(sig)
             try:
                 self.proc.wait(timeout=timeout_s)
             except subprocess.TimeoutExpired:

@@ -113,7 +113,7 @@ class NodeCore:
                 return out
 
     def tx_mavlink(self) -> bytes:
-        chunks = []
+        chunks: list[bytes] = []
         while True:
             n = int(self.lib.dp_node_tx_mavlink(self.node, self._mavbuf, 8192))
             if n == 0:

@@ -74,6 +74,13 @@ def encode_frame(db: cantools.database.can.Database, name: str, signals: dict[st
     return can.Message(arbitration_id=msg.frame_id, data=bytes(data), is_extended_id=False, dlc=8)
 
 
+def decode(db: cantools.database.can.Database, frame: can.Message) -> dict[str, float]:
+    """Physical values of every signal of a protocol frame (numbers only: the DBC has no value tables)."""
+    sig = db.decode_message(frame.arbitration_id, bytes(frame.data), scaling=True, decode_choices=False)
+    assert isinstance(sig, dict)
+    return {k: float(v) for k, v in sig.items()}  # type: ignore[arg-type]
+
+
 def check_frame(frame: can.Message) -> str | None:
     """None if frame is a well-formed protocol frame (11-bit id, 8 bytes, good CRC), else why not."""
     if frame.is_extended_id or frame.is_remote_frame or frame.is_error_frame:
@@ -137,7 +144,7 @@ class ThrusterDrive:
             else:
                 c.cmd_len += 1
             return False
-        sig = db.decode_message(frame.arbitration_id, frame.data, scaling=True)
+        sig = decode(db, frame)
         counter = int(sig["COUNTER"])
         if self.last_counter is not None and counter == self.last_counter:
             c.cmd_stale += 1
@@ -246,7 +253,7 @@ class DriveBus:
         fmax = list(f_max_N) if f_max_N is not None else [65.0e3] * n_thr
         self.drives = [ThrusterDrive(i, f_max_N=fmax[i], cmd_timeout_s=cmd_timeout_s) for i in range(n_thr)]
         self.faults = faults
-        self.node_status: dict[str, float] | None = None
+        self.node_status: dict[str, float] | None = None  # the latest NODE_STATUS frame, decoded
         self.n_node_status = 0
         self.n_node_status_bad = 0
         self.n_other = 0
@@ -279,7 +286,7 @@ class DriveBus:
             drive.on_command(self.db, frame, t_s)
         elif fid == NODE_STATUS_ID:
             if check_frame(frame) is None:
-                self.node_status = self.db.decode_message(fid, frame.data, scaling=True)  # type: ignore[assignment]
+                self.node_status = decode(self.db, frame)
                 self.n_node_status += 1
             else:
                 self.n_node_status_bad += 1
