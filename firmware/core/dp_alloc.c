@@ -357,57 +357,113 @@ static void al_bext_pinv(dp_alloc_t *self)
 
 /* ---- dense kernels of the active-set solver ------------------------------------------------------------------ */
 
-/**
- * In-place Cholesky L L^T of the leading nf x nf block of m (lower triangle used and overwritten).
- * Returns 0, or -1 if a pivot is not positive beyond DP_ALLOC_PIVOT_REL of its diagonal entry. O(nf^3 / 6).
+/*
+ * The factor L of the reduced Hessian H_FF = L L^T is stored packed by rows (dp_alloc_work_t.L): row r of L,
+ * entries 0..r, starts at r (r + 1) / 2. Row r belongs to the free variable fidx[r] (the free list's order).
  */
-static int al_chol(dp_real_t m[DP_QP_N_MAX][DP_QP_N_MAX], uint8_t nf)
+
+/* Start of packed row r. */
+static unsigned al_tri(unsigned r)
 {
-    uint8_t j;
-    uint8_t k;
-    uint8_t r;
+    return (r * (r + 1u)) / 2u;
+}
+
+/**
+ * Append variable k as row nf of the factor (one step of Cholesky by rows): with H_FF = L L^T and F' = F + {k},
+ *   L' = [L 0; l^T d],  L l = H_Fk  (forward substitution),  d = sqrt(H_kk - l^T l).
+ * hk is row k of H (H symmetric: H_{f_j k} = hk[fidx[j]]). The caller then sets fidx[nf] = k.
+ * Returns 0, or -1 if d^2 is not positive beyond DP_ALLOC_PIVOT_REL of H_kk (rows 0..nf-1 untouched).
+ * O(nf^2 / 2); nf appends from nf = 0 are the full factorisation, O(nf^3 / 6).
+ */
+static int al_chol_append(dp_real_t *l, const uint8_t *fidx, uint8_t nf, const dp_real_t *hk, uint8_t k)
+{
+    dp_real_t *row = &l[al_tri(nf)];
+    dp_real_t d = hk[k];
+    unsigned j;
+    unsigned c;
     for (j = 0; j < nf; ++j) {
-        /* l_jj = sqrt(m_jj - sum_k l_jk^2) */
-        dp_real_t d = m[j][j];
-        for (k = 0; k < j; ++k) {
-            d -= m[j][k] * m[j][k];
+        const dp_real_t *lj = &l[al_tri(j)];
+        /* l_j = (H_{f_j k} - sum_{c<j} L_jc l_c) / L_jj */
+        dp_real_t s = hk[fidx[j]];
+        for (c = 0; c < j; ++c) {
+            s -= lj[c] * row[c];
         }
-        if (!(d > DP_ALLOC_PIVOT_REL * DP_FABS(m[j][j]))) {
-            return -1;
-        }
-        d = DP_SQRT(d);
-        m[j][j] = d;
-        /* l_rj = (m_rj - sum_k l_rk l_jk) / l_jj */
-        for (r = (uint8_t)(j + 1u); r < nf; ++r) {
-            dp_real_t s = m[r][j];
-            for (k = 0; k < j; ++k) {
-                s -= m[r][k] * m[j][k];
-            }
-            m[r][j] = s / d;
-        }
+        s /= lj[j];
+        row[j] = s;
+        d -= s * s;
     }
+    if (!(d > DP_ALLOC_PIVOT_REL * DP_FABS(hk[k]))) {
+        return -1;
+    }
+    row[nf] = DP_SQRT(d);
     return 0;
 }
 
-/* Solve L L^T x = b in place (b <- x), L from al_chol. O(nf^2). */
-static void al_chol_solve(const dp_real_t l[DP_QP_N_MAX][DP_QP_N_MAX], uint8_t nf, dp_real_t *b)
+/**
+ * Delete row q (variable fidx[q]) from the factor and from fidx; returns nf - 1. Deleting row q of L leaves
+ * L~ ((nf - 1) x nf, H_F'F' = L~ L~^T) whose rows q..nf-2 carry one entry right of the diagonal. For k = q..nf-2
+ * a Givens rotation on columns (k, k+1) zeroes L~_{k,k+1}:
+ *   a = L~_kk, b = L~_{k,k+1} (> 0: an old diagonal entry),  r = sqrt(a^2 + b^2),  c = a / r,  s = b / r,
+ *   [L~_ik, L~_{i,k+1}] <- [c L~_ik + s L~_{i,k+1}, c L~_{i,k+1} - s L~_ik],   i = k..nf-2,
+ * which keeps L~ L~^T (the rotation is orthogonal) and leaves L~ lower triangular with diagonal r > 0.
+ * The rotations run on the old rows in place (old row i + 1 holds columns 0..i+1); the rows are then packed
+ * down one place. O(nf^2): at most nf - 1 rotations of at most nf - 1 rows, no division by zero.
+ */
+static uint8_t al_chol_delete(dp_real_t *l, uint8_t *fidx, uint8_t nf, uint8_t q)
 {
-    uint8_t j;
-    uint8_t k;
+    const unsigned m = (unsigned)nf - 1u;
+    unsigned i;
+    unsigned k;
+    for (k = q; k < m; ++k) {
+        dp_real_t *rk = &l[al_tri(k + 1u)]; /* new row k = old row k + 1 */
+        const dp_real_t a = rk[k];
+        const dp_real_t b = rk[k + 1u];
+        const dp_real_t r = DP_SQRT(a * a + b * b);
+        const dp_real_t c = a / r;
+        const dp_real_t s = b / r;
+        rk[k] = r;
+        for (i = k + 1u; i < m; ++i) {
+            dp_real_t *ri = &l[al_tri(i + 1u)];
+            const dp_real_t x = ri[k];
+            const dp_real_t y = ri[k + 1u];
+            ri[k] = c * x + s * y;
+            ri[k + 1u] = c * y - s * x;
+        }
+    }
+    /* pack: new row i (columns 0..i) <- old row i + 1; destinations precede their sources, no overlap */
+    for (i = q; i < m; ++i) {
+        dp_real_t *dst = &l[al_tri(i)];
+        const dp_real_t *src = &l[al_tri(i + 1u)];
+        for (k = 0; k <= i; ++k) {
+            dst[k] = src[k];
+        }
+        fidx[i] = fidx[i + 1u];
+    }
+    return (uint8_t)m;
+}
+
+/* Solve L L^T x = b in place (b <- x), L packed (al_chol_append). Forward then back substitution, O(nf^2). */
+static void al_chol_solve(const dp_real_t *l, uint8_t nf, dp_real_t *b)
+{
+    unsigned j;
+    unsigned k;
     for (j = 0; j < nf; ++j) {
+        /* L y = b:  y_j = (b_j - sum_{k<j} L_jk y_k) / L_jj */
+        const dp_real_t *lj = &l[al_tri(j)];
         dp_real_t s = b[j];
         for (k = 0; k < j; ++k) {
-            s -= l[j][k] * b[k];
+            s -= lj[k] * b[k];
         }
-        b[j] = s / l[j][j];
+        b[j] = s / lj[j];
     }
     for (j = nf; j > 0u; --j) {
-        const uint8_t jj = (uint8_t)(j - 1u);
+        /* L^T x = y:  x_j = (y_j - sum_{k>j} L_kj x_k) / L_jj */
+        const unsigned jj = j - 1u;
         dp_real_t s = b[jj];
-        for (k = (uint8_t)(jj + 1u); k < nf; ++k) {
-            s -= l[k][jj] * b[k];
+        for (k = jj + 1u; k < nf; ++k) {
+            s -= l[al_tri(k) + jj] * b[k];
         }
-        b[jj] = s / l[jj][jj];
+        b[jj] = s / l[al_tri(jj) + jj];
     }
 }
 
@@ -522,91 +578,115 @@ static uint8_t al_most_negative(const dp_alloc_qp_t *qp, const dp_real_t *z, con
 /*
  * Primal active-set method for min 1/2 z^T H z + g^T z, lb <= z <= ub (Nocedal & Wright, Algorithm 16.3, with
  * bounds as the only constraints). Per iteration: reduced minimiser on the free set F with the working set W
- * held at its bounds,  H_FF z*_F = -(g_F + H_FW z_W)  (Cholesky), then either a blocked step (ratio test, the
- * blocking bound joins W) or, at the full step, the KKT test (the most negative multiplier leaves W).
+ * held at its bounds,  H_FF z*_F = -(g_F + H_FW z_W),  then either a blocked step (ratio test, the blocking
+ * bound joins W) or, at the full step, the KKT test (the most negative multiplier leaves W).
+ * Each iteration changes F by one variable, so the Cholesky factor of H_FF is factored once at the start and
+ * then updated (Gill, Golub, Murray & Saunders 1974): a bound joining W deletes a row (al_chol_delete, Givens),
+ * a bound leaving W appends one (al_chol_append). The right-hand side is recomputed from z at every iteration
+ * (O(|F| |W|)), so round-off in z never accumulates into the step.
  * The iteration count is capped, not bounded a priori (D-ALLOC-7): at the cap the current iterate, which is
  * feasible, is returned with DP_ERR_NOT_CONVERGED.
  */
 dp_status_t dp_alloc_qp_solve(const dp_alloc_qp_t *qp, uint16_t max_iter, dp_real_t *z, int8_t *ws,
-                              uint16_t *iters)
+                              uint16_t *iters, dp_alloc_work_t *work)
 {
-    dp_real_t m[DP_QP_N_MAX][DP_QP_N_MAX];
-    dp_real_t rhs[DP_QP_N_MAX];
-    dp_real_t p[DP_QP_N_MAX];
-    uint8_t fidx[DP_QP_N_MAX];
+    dp_real_t *l;
+    dp_real_t *v;
+    dp_real_t *p;
+    uint8_t *fidx;
+    uint8_t *widx;
     uint16_t it = 0;
     uint16_t cap;
     uint8_t n;
+    uint8_t nf = 0;
     uint8_t i;
-    uint8_t j;
 
-    if ((qp == NULL) || (z == NULL) || (ws == NULL) || (iters == NULL) || (qp->n == 0u) ||
+    if ((qp == NULL) || (z == NULL) || (ws == NULL) || (iters == NULL) || (work == NULL) || (qp->n == 0u) ||
         (qp->n > DP_QP_N_MAX)) {
         return DP_ERR_INVAL;
     }
+    l = work->L;
+    v = work->v;
+    p = work->p;
+    fidx = work->fidx;
+    widx = work->widx;
     n = qp->n;
     cap = (max_iter > DP_ALLOC_ITER_MAX) ? (uint16_t)DP_ALLOC_ITER_MAX : max_iter;
     al_ws_start(qp, z, ws);
     *iters = 0;
+    /* factor of the starting free set: H_FF = L L^T, row by row */
+    for (i = 0; i < n; ++i) {
+        if (ws[i] == 0) {
+            if (al_chol_append(l, fidx, nf, qp->H[i], i) != 0) {
+                return DP_ERR_SINGULAR;
+            }
+            fidx[nf] = i;
+            ++nf;
+        }
+    }
 
     while (it < cap) {
-        uint8_t nf = 0;
+        uint8_t nw = 0;
         uint8_t blk;
+        uint8_t q;
         int8_t side;
         dp_real_t t;
+        unsigned k;
+        unsigned j;
         ++it;
         *iters = it;
-        /* free set F and the reduced system  H_FF z*_F = -(g_F + H_FW z_W) */
-        for (i = 0; i < n; ++i) {
-            if (ws[i] == 0) {
-                fidx[nf] = i;
-                ++nf;
-            }
-        }
-        for (i = 0; i < nf; ++i) {
-            const uint8_t fi = fidx[i];
-            dp_real_t r = -qp->g[fi];
-            for (j = 0; j < n; ++j) {
-                if (ws[j] != 0) {
-                    r -= qp->H[fi][j] * z[j];
-                }
-            }
-            rhs[i] = r;
-            for (j = 0; j <= i; ++j) {
-                m[i][j] = qp->H[fi][fidx[j]];
-            }
-        }
-        if (al_chol(m, nf) != 0) {
-            return DP_ERR_SINGULAR;
-        }
-        al_chol_solve((const dp_real_t(*)[DP_QP_N_MAX])m, nf, rhs);
-        /* p = z* - z on F, 0 on W */
+        /* W list, then the reduced system  H_FF z*_F = -(g_F + H_FW z_W)  with the current factor */
         for (i = 0; i < n; ++i) {
             p[i] = DP_R(0.0);
+            if (ws[i] != 0) {
+                widx[nw] = i;
+                ++nw;
+            }
         }
-        for (i = 0; i < nf; ++i) {
-            p[fidx[i]] = rhs[i] - z[fidx[i]];
+        for (k = 0; k < nf; ++k) {
+            const dp_real_t *hf = qp->H[fidx[k]];
+            dp_real_t r = -qp->g[fidx[k]];
+            for (j = 0; j < nw; ++j) {
+                r -= hf[widx[j]] * z[widx[j]];
+            }
+            v[k] = r;
+        }
+        al_chol_solve(l, nf, v);
+        /* p = z* - z on F, 0 on W */
+        for (k = 0; k < nf; ++k) {
+            p[fidx[k]] = v[k] - z[fidx[k]];
         }
         blk = al_ratio(qp, z, p, ws, &t, &side);
         if (blk < n) {
             /* blocked step: z <- z + t p (kept inside the box against round-off), blocking bound joins W */
-            for (i = 0; i < nf; ++i) {
-                const uint8_t fi = fidx[i];
+            q = 0;
+            for (k = 0; k < nf; ++k) {
+                const uint8_t fi = fidx[k];
                 z[fi] = dp_sat(z[fi] + t * p[fi], qp->lb[fi], qp->ub[fi]);
+                if (fi == blk) {
+                    q = (uint8_t)k;
+                }
             }
             z[blk] = (side < 0) ? qp->lb[blk] : qp->ub[blk];
             ws[blk] = side;
+            nf = al_chol_delete(l, fidx, nf, q);
             continue;
         }
         /* full step: stationary on W */
-        for (i = 0; i < nf; ++i) {
-            const uint8_t fi = fidx[i];
-            z[fi] = dp_sat(rhs[i], qp->lb[fi], qp->ub[fi]);
+        for (k = 0; k < nf; ++k) {
+            const uint8_t fi = fidx[k];
+            z[fi] = dp_sat(v[k], qp->lb[fi], qp->ub[fi]);
         }
         blk = al_most_negative(qp, z, ws);
         if (blk >= n) {
             return DP_OK;
         }
+        /* the bound with the most negative multiplier leaves W: its variable is appended to the factor */
+        if (al_chol_append(l, fidx, nf, qp->H[blk], blk) != 0) {
+            return DP_ERR_SINGULAR;
+        }
+        fidx[nf] = blk;
+        ++nf;
         ws[blk] = 0;
     }
     return DP_ERR_NOT_CONVERGED;
@@ -1035,7 +1115,7 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
         z[i] = self->z_prev[i];
         ws[i] = self->ws[i];
     }
-    st = dp_alloc_qp_solve(&self->qp, self->cfg.max_iter, z, ws, &it);
+    st = dp_alloc_qp_solve(&self->qp, self->cfg.max_iter, z, ws, &it, &self->work);
 
     /*
      * commands: clamp to the limits in N (removes round-off of z f_ref), alpha = wrap(alpha0 + dalpha). The clamp

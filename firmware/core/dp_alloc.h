@@ -24,8 +24,9 @@
  * optimum ever turns it. Its dalpha is instead pinned to a rate-limited step toward the direction in which the
  * unconstrained minimum-norm extended-thrust solution wants its force (D-ALLOC-2).
  *
- * Cost: building the QP is O(n^2); each active-set iteration factors the free block (Cholesky, O(n_free^3/6))
- * and costs at most O(n^3); iterations <= max_iter <= DP_ALLOC_ITER_MAX. No allocation, no recursion.
+ * Cost: building the QP is O(n^2); the solver factors the starting free block once (Cholesky, O(n_free^3/6))
+ * and then updates the factor, one row appended or deleted per iteration, so an iteration costs O(n^2);
+ * iterations <= max_iter <= DP_ALLOC_ITER_MAX. No allocation, no recursion.
  */
 #ifndef DP_ALLOC_H
 #define DP_ALLOC_H
@@ -77,6 +78,19 @@ typedef struct {
     dp_real_t c0;                             /**< constant term: full cost = 1/2 z^T H z + g^T z + c0 */
 } dp_alloc_qp_t;
 
+/**
+ * Workspace of dp_alloc_qp_solve: the Cholesky factor of the reduced Hessian and the solver's vectors. Owned by
+ * the caller (dp_alloc_t holds one); no value survives from one call to the next (the solver writes every entry
+ * before reading it), so it is not part of the allocator's state. 736 B in float at DP_N_THR_MAX = 8.
+ */
+typedef struct {
+    dp_real_t L[DP_QP_N_MAX * (DP_QP_N_MAX + 1) / 2]; /**< H_FF = L L^T, lower, packed by rows (row r at r(r+1)/2) */
+    dp_real_t v[DP_QP_N_MAX];                 /**< reduced right-hand side / minimiser, in free-list order */
+    dp_real_t p[DP_QP_N_MAX];                 /**< step z* - z (0 on the working set) */
+    uint8_t fidx[DP_QP_N_MAX];                /**< free list: variable of factor row r */
+    uint8_t widx[DP_QP_N_MAX];                /**< working-set list of the current iteration */
+} dp_alloc_work_t;
+
 /** Result details of one allocation. */
 typedef struct {
     uint16_t iterations;     /**< active-set iterations used, <= max_iter */
@@ -86,7 +100,7 @@ typedef struct {
     dp_vec3_t residual;      /**< tau_c - tau_achieved */
 } dp_alloc_info_t;
 
-/** Allocator state. Caller allocates; 2268 B in float, 4504 B in double at DP_N_THR_MAX = 8. */
+/** Allocator state. Caller allocates; SIZE_F B in float, SIZE_D B in double at DP_N_THR_MAX = 8. */
 typedef struct {
     dp_alloc_cfg_t cfg;
     dp_real_t f_prev_N[DP_N_THR_MAX];         /**< f0: previous command (eq. 44), N */
@@ -94,6 +108,7 @@ typedef struct {
     int8_t ws[DP_QP_N_MAX];                   /**< working set: -1 at lb, +1 at ub, 0 free (warm start) */
     dp_real_t z_prev[DP_QP_N_MAX];            /**< previous solution (warm start of the free variables) */
     dp_alloc_qp_t qp;                         /**< scratch: the current QP */
+    dp_alloc_work_t work;                     /**< scratch: the QP solver's workspace */
     dp_real_t bext_pinv[DP_QP_N_MAX][DP_DOF]; /**< B_ext^+ (scaled), set by init: idle-thruster steering */
     uint32_t n_calls;                         /**< successful solves */
     uint32_t n_cap_hits;                      /**< solves that hit max_iter (returned best feasible iterate) */
@@ -119,15 +134,22 @@ dp_status_t dp_alloc_reset(dp_alloc_t *self, const dp_real_t *f0_N, const dp_rea
 dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t avail_mask);
 
 /**
- * Primal active-set solver for 1/2 z^T H z + g^T z, lb <= z <= ub (H SPD). Pure: works on its arguments only.
+ * Primal active-set solver for 1/2 z^T H z + g^T z, lb <= z <= ub (H SPD). Pure: works on its arguments only
+ * (H is read from the upper-left qp->n block; A, tau_s, c0 are not used).
  * @param z     in: starting point (projected onto the box first); out: solution or best feasible iterate
  * @param ws    in/out: working set (-1/0/+1 per variable), warm start
  * @param iters out: iterations used
+ * @param work  scratch owned by the caller (any contents; overwritten; must not alias the other arguments)
+ * Cost (n = qp->n, n_f = free variables): set-up O(n) plus one Cholesky of the starting free block,
+ * O(n_f^3 / 6); per iteration O(n^2): the reduced solve with the current factor (O(n_f^2 + n_f (n - n_f))),
+ * then either a blocked step with a factor row deleted (Givens, O(n_f^2)) or the KKT test (O(n (n - n_f)))
+ * with a row appended (O(n_f^2 / 2)). Iterations <= min(max_iter, DP_ALLOC_ITER_MAX). Stack: a few words.
  * @return DP_OK at a KKT point; DP_ERR_NOT_CONVERGED at the cap (z feasible); DP_ERR_SINGULAR if a reduced
- *         Hessian is not positive definite (z then is the last feasible iterate).
+ *         Hessian is not positive definite (z then is the last feasible iterate); DP_ERR_INVAL for a NULL
+ *         argument or qp->n outside 1..DP_QP_N_MAX.
  */
 dp_status_t dp_alloc_qp_solve(const dp_alloc_qp_t *qp, uint16_t max_iter, dp_real_t *z, int8_t *ws,
-                              uint16_t *iters);
+                              uint16_t *iters, dp_alloc_work_t *work);
 
 /**
  * Allocate tau_c to the thrusters: build the QP, solve it, turn the solution into commands, remember them as the

@@ -104,6 +104,8 @@ static void test_chol_solves_and_detects_indefinite(void **state)
 {
     (void)state;
     dp_real_t m[DP_QP_N_MAX][DP_QP_N_MAX];
+    dp_real_t lp[DP_QP_N_MAX * (DP_QP_N_MAX + 1) / 2];
+    uint8_t fidx[DP_QP_N_MAX];
     dp_real_t l[6][6] = {{0}};
     dp_real_t x[6] = {1.0, -2.0, 0.5, 3.0, -1.5, 0.25};
     dp_real_t b[6];
@@ -128,27 +130,33 @@ static void test_chol_solves_and_detects_indefinite(void **state)
             b[i] += m[i][j] * x[j];
         }
     }
-    assert_int_equal(al_chol(m, 6), 0);
+    /* six appends from an empty factor = the full Cholesky factorisation (packed rows) */
+    for (uint8_t i = 0; i < 6u; ++i) {
+        assert_int_equal(al_chol_append(lp, fidx, i, m[i], i), 0);
+        fidx[i] = i;
+    }
     for (int i = 0; i < 6; ++i) {
         for (int j = 0; j <= i; ++j) {
-            assert_true(fabs((double)(m[i][j] - l[i][j])) < 1e3 * (double)DP_REAL_EPS);
+            assert_true(fabs((double)(lp[al_tri((unsigned)i) + (unsigned)j] - l[i][j])) < 1e3 * (double)DP_REAL_EPS);
         }
     }
-    al_chol_solve((const dp_real_t(*)[DP_QP_N_MAX])m, 6, b);
+    al_chol_solve(lp, 6, b);
     for (int i = 0; i < 6; ++i) {
         assert_true(fabs((double)(b[i] - x[i])) < 1e3 * (double)DP_REAL_EPS);
     }
     /* indefinite and singular matrices are refused */
     m[0][0] = 1;
     m[1][0] = 2;
+    m[0][1] = 2;
     m[1][1] = 1;
-    assert_int_equal(al_chol(m, 2), -1);
-    m[0][0] = 1;
+    assert_int_equal(al_chol_append(lp, fidx, 0, m[0], 0), 0);
+    fidx[0] = 0;
+    assert_int_equal(al_chol_append(lp, fidx, 1, m[1], 1), -1);
     m[1][0] = 1;
-    m[1][1] = 1;
-    assert_int_equal(al_chol(m, 2), -1);
-    /* nf = 0 is a no-op */
-    assert_int_equal(al_chol(m, 0), 0);
+    m[0][1] = 1;
+    assert_int_equal(al_chol_append(lp, fidx, 1, m[1], 1), -1);
+    m[0][0] = -1;
+    assert_int_equal(al_chol_append(lp, fidx, 0, m[0], 0), -1);
 }
 
 static void test_ratio_test(void **state)
@@ -243,10 +251,12 @@ static void test_solver_known_solution_and_warm_start(void **state)
             qp.g[i] -= qp.H[i][j] * c[j];
         }
     }
+    dp_alloc_work_t work;
     dp_real_t z[6] = {0};
     int8_t ws[6] = {0};
     uint16_t it = 0;
-    assert_int_equal(dp_alloc_qp_solve(&qp, 64, z, ws, &it), DP_OK);
+    memset(&work, 0x7f, sizeof(work)); /* the solver must not depend on the workspace's contents */
+    assert_int_equal(dp_alloc_qp_solve(&qp, 64, z, ws, &it, &work), DP_OK);
     assert_true(it >= 2);
     /* KKT by brute force: every free gradient 0, bound multipliers >= 0 */
     for (int i = 0; i < 6; ++i) {
@@ -267,7 +277,7 @@ static void test_solver_known_solution_and_warm_start(void **state)
     dp_real_t z2[6] = {0};
     int8_t ws2[6];
     memcpy(ws2, ws, sizeof(ws2));
-    assert_int_equal(dp_alloc_qp_solve(&qp, 64, z2, ws2, &it), DP_OK);
+    assert_int_equal(dp_alloc_qp_solve(&qp, 64, z2, ws2, &it, &work), DP_OK);
     assert_int_equal(it, 1);
     for (int i = 0; i < 6; ++i) {
         assert_true(fabs((double)(z2[i] - z[i])) < 1e2 * (double)DP_REAL_EPS);
@@ -275,17 +285,18 @@ static void test_solver_known_solution_and_warm_start(void **state)
     /* cap: max_iter 1 from cold stops feasible */
     dp_real_t z3[6] = {5, 5, 5, 5, 5, 5};
     int8_t ws3[6] = {0};
-    assert_int_equal(dp_alloc_qp_solve(&qp, 1, z3, ws3, &it), DP_ERR_NOT_CONVERGED);
+    assert_int_equal(dp_alloc_qp_solve(&qp, 1, z3, ws3, &it, &work), DP_ERR_NOT_CONVERGED);
     assert_int_equal(it, 1);
     for (int i = 0; i < 6; ++i) {
         assert_true(z3[i] >= qp.lb[i] && z3[i] <= qp.ub[i]);
     }
     /* bad arguments */
-    assert_int_equal(dp_alloc_qp_solve(NULL, 4, z3, ws3, &it), DP_ERR_INVAL);
+    assert_int_equal(dp_alloc_qp_solve(NULL, 4, z3, ws3, &it, &work), DP_ERR_INVAL);
+    assert_int_equal(dp_alloc_qp_solve(&qp, 4, z3, ws3, &it, NULL), DP_ERR_INVAL);
     /* indefinite H: DP_ERR_SINGULAR with a feasible z */
     qp.H[0][0] = DP_R(-1.0);
     memset(ws3, 0, sizeof(ws3));
-    assert_int_equal(dp_alloc_qp_solve(&qp, 8, z3, ws3, &it), DP_ERR_SINGULAR);
+    assert_int_equal(dp_alloc_qp_solve(&qp, 8, z3, ws3, &it, &work), DP_ERR_SINGULAR);
 }
 
 static void test_sector_geometry(void **state)
@@ -625,8 +636,9 @@ static void test_api_rotating_demand_warm_start(void **state)
     assert_true(2 * it_w < it_c);
     assert_true(rmax < 0.01);
 #if DP_REAL_DOUBLE
-    /* same per-step QP, same optimum: the two runs are bitwise identical */
-    assert_true(dmax == 0.0);
+    /* same per-step QP, same optimum: the two runs agree to round-off (the solver updates its factor along the
+       path instead of refactoring, so the last bits of the optimum depend on the path; measured 1.2e-12) */
+    assert_true(dmax < 1e-9);
 #else
     /* float: the runs part by round-off (the allocation is path dependent through alpha0, f0); both optimal */
     assert_true(fabs(cost_w - cost_c) < 0.05 * cost_c);

@@ -27,7 +27,8 @@ def main() -> int:
     scn = scenario.build({"name": "netns-station", "duration_s": duration, "seed": 5, "physics_hz": 50.0,
                           "initial": {"eta": [10.0, 10.0, 10.0]}, "setpoint": {"eta_d": [10.0, 10.0, 10.0]},
                           "sea": {"case": "1"}, "thrusters": {"apply": "thrusters"}})
-    link = DaemonLink(scn.ctrl_cfg, len(scn.specs), "double", program="nodehost", can_kind="udp_multicast")
+    link = DaemonLink(scn.ctrl_cfg, len(scn.specs), "double", program="nodehost", can_kind="udp_multicast",
+                      step_setpoint=False)  # the GCS moves the setpoint at the node's SP_SPEED
     out: dict[str, object] = {}
     try:
         gcs = link.attach_gcs()

@@ -5,7 +5,7 @@ set -eu
 start=$(date +%s)
 echo "== [vm] can-utils smoke test"
 sh tests/vm/test_vcan_smoke.sh
-echo "== [vm] holdfastd: SIGINT -> zero thrust"
+echo "== [vm] holdfastd: SIGTERM -> zero thrust"
 sh tests/vm/test_holdfastd_signal.sh
 echo "== [vm] pytest tests/vm"
 PYTHONPATH=sil${PYTHONPATH:+:$PYTHONPATH} .venv/bin/python -m pytest -q -s --color=no -p no:cacheprovider tests/vm \

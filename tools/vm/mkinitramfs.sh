@@ -55,6 +55,6 @@ for path in $order; do
 done
 
 mkdir -p "$(dirname "$out")"
-(cd "$stage" && find . | LC_ALL=C sort | cpio -o -H newc --quiet -R 0:0) | gzip -9 > "$out.tmp"
+(cd "$stage" && find . | LC_ALL=C sort | "$busybox" cpio -o -H newc -R 0:0) | gzip -9 > "$out.tmp"
 mv "$out.tmp" "$out"
 echo "mkinitramfs: $out (kernel $kver, modules:$(tr '\n' ' ' < "$stage/lib/modules/order"))"

@@ -10,9 +10,9 @@ writes its state before every step into the recording (record kind SYNC), the ta
 the two outputs must agree within the tolerance (docs/wcet.md, D-WCET-2).
 
 The word list is every leaf of ``dp_ctrl_t`` except pointers and the parts that are constant after
-dp_ctrl_init or rebuilt at every step (``cfg``, ``model``, ``qp``, ``bext_pinv``), in declaration order; reals
-as float32 bits, integers widened to 32 bits. The order comes from the headers (parsed by cffi, no compiler
-needed), the target's offsets from its own compiler (offsetof in the generated table), the host's from the
+dp_ctrl_init or rebuilt at every step (``cfg``, ``model``, ``qp``, ``work``, ``bext_pinv``), in declaration
+order; reals as float32 bits, integers widened to 32 bits. The order comes from the headers (parsed by cffi, no
+compiler needed), the target's offsets from its own compiler (offsetof in the generated table), the host's from the
 host build: layouts may differ (pointer sizes), the word list does not.
 """
 
@@ -28,7 +28,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "sil"))
 
-SKIP = ("cfg", "model", "qp", "bext_pinv")
+SKIP = ("cfg", "model", "qp", "work", "bext_pinv")
 KINDS = {"float": 0, "int": 1, "uint32_t": 2, "uint16_t": 3, "uint8_t": 4, "int8_t": 5, "int32_t": 1}
 NP = {"float": "<f4", "int": "<i4", "int32_t": "<i4", "uint32_t": "<u4", "uint16_t": "<u2", "uint8_t": "u1",
       "int8_t": "i1"}

@@ -312,7 +312,7 @@ static void probe_alloc(const dp_ctrl_t *before, const dp_vec3_t tau_c, uint32_t
         uint32_t ticks;
         memcpy(z, g_alloc_probe.z_prev, sizeof(z));
         memcpy(ws, g_alloc_probe.ws, sizeof(ws));
-        MEASURE(ticks, (void)dp_alloc_qp_solve(&g_alloc_probe.qp, m, z, ws, &used));
+        MEASURE(ticks, (void)dp_alloc_qp_solve(&g_alloc_probe.qp, m, z, ws, &used, &g_alloc_probe.work));
         w[2u + 2u * n_done] = used;
         w[3u + 2u * n_done] = ticks;
         n_done++;

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pymavlink import mavutil
+from pymavlink import mavutil  # type: ignore[import-untyped]
 
 from .mavlink import ByteLink
 

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from pymavlink.dialects.v20 import common as mav2
+from pymavlink.dialects.v20 import common as mav2  # type: ignore[import-untyped]
 
 from .mavlink import DEFAULT_DATUM, ByteLink, MavCodec, local_to_global
 

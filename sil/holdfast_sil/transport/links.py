@@ -47,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 import can
-from pymavlink.dialects.v20 import common as mav2
+from pymavlink.dialects.v20 import common as mav2  # type: ignore[import-untyped]
 
 from ..link import ControllerLink, LinkError, load_core
 from .can_bus import drain, open_bus
@@ -184,6 +184,7 @@ class _World:
         if self.engaged and status is not None and int(status["MODE"]) != MODE_AUTO and self.reengage:
             # the node dropped to STANDBY by itself (nav timeout, no thruster) and said so: the operator
             # re-engages once nav and a thruster are back, as a DP operator acknowledging the alarm would
+            # (a policy of the simulation, D-TRN-4)
             if float(status["NAV_AGE"]) < 0.25 and int(status["AVAIL_MASK"]) != 0:
                 self.engaged = False
                 self.sp_sent = None
@@ -383,7 +384,7 @@ class WireLink(ControllerLink):
                alpha_fb: Sequence[float], avail_mask: int) -> int:
         """Switch DP on over the wire before the run: the world holds its initial state (a ship waiting for DP)
         while the node's clock runs, the drives answer, the nav flows and the operator requests AUTO and the
-        setpoint. Returns 0 once both are acknowledged; LinkError after engage_timeout_s of node time."""
+        setpoint. Returns 0 once both are acknowledged; LinkError after engage_timeout_s of node time (D-TRN-1)."""
         n_max = int(round(self.engage_timeout_s / self.dt_s))
         for _ in range(n_max):
             self._period(0.0, eta, nu, eta_d, f_fb, alpha_fb, avail_mask)
@@ -451,7 +452,7 @@ class DaemonLink(ControllerLink):
         self.core = load_core(variant)
         self.n_thr = n_thr
         self.dt_s = float(ctrl_cfg["dt_s"])
-        if check_config:
+        if check_config:  # D-TRN-5
             differ = config_differences(ctrl_cfg)
             if differ:
                 raise LinkError("the node process runs its built-in configuration (config/holdfast.toml), but this "
@@ -464,6 +465,8 @@ class DaemonLink(ControllerLink):
         self._closed = False
         self._handles: list[Any] = []
         self.proc: subprocess.Popen[bytes] | None = None
+        self.lifetime_s = 0.0  # spawn to exit of the node process (set by stop)
+        self._t_spawn = 0.0
         self.tmp = tempfile.TemporaryDirectory(prefix="holdfast-daemon-")
         self.stats_path = Path(self.tmp.name) / "stats.json"
         self.log_path = Path(self.tmp.name) / "daemon.log"
@@ -496,6 +499,7 @@ class DaemonLink(ControllerLink):
             env = dict(os.environ)
             env["PYTHONPATH"] = str(REPO / "sil") + os.pathsep + env.get("PYTHONPATH", "")
             self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
+            self._t_spawn = time.monotonic()
             self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, env=env)
             fmax = list(f_max_N) if f_max_N is not None else [float(t["f_max_N"]) for t in ctrl_cfg["alloc"]["thr"]]
             self.world = _World(self.bus, n_thr, fmax, self.mav, self.mav, plan, datum, cmd_timeout_s, engage)
@@ -617,6 +621,7 @@ class DaemonLink(ControllerLink):
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
+            self.lifetime_s = time.monotonic() - self._t_spawn
         if self.proc is not None and hasattr(self, "world"):
             t_end = time.monotonic() + 2.0
             # the zero-thrust frames were written before the process exited: they are on the bus now
@@ -660,7 +665,7 @@ class DaemonLink(ControllerLink):
 def _node_params(params: dict[str, float] | None, step_setpoint: bool) -> dict[str, float]:
     """Node parameters of a SIL run. step_setpoint: the node's setpoint jumps to a new target, as the
     scenarios' eta_d does in the paper (SP_SPEED = SP_YAWRATE = 0; the node's own default moves it at
-    0.5 m/s and 0.02 rad/s, docs/transports.md D-TRN-3)."""
+    0.5 m/s and 0.02 rad/s; docs/deviations.md D-TRN-3)."""
     out = {"SP_SPEED": 0.0, "SP_YAWRATE": 0.0} if step_setpoint else {}
     out.update(params or {})
     return out

@@ -23,7 +23,7 @@ from collections import deque
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from pymavlink.dialects.v20 import common as mav2
+from pymavlink.dialects.v20 import common as mav2  # type: ignore[import-untyped]
 
 # WGS-84
 WGS84_A = 6378137.0

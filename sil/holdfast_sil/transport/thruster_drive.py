@@ -17,8 +17,8 @@ What a drive does (``ThrusterDrive``), the behaviour the node's watchdogs are te
 
 * a command frame is accepted only with length 8, a good CRC and a counter different from the last accepted one
   (a repeat is a stale frame); an accepted frame with ENABLE = 1 sets the thrust and azimuth setpoints;
-* **command timeout**: when no command has been accepted for ``cmd_timeout_s`` (or ENABLE = 0), the thrust
-  setpoint is zero; the azimuth holds where it is;
+* **command timeout**: when no command has been accepted for ``cmd_timeout_s`` (default 0.5 s, D-TRN-2) or
+  ENABLE = 0, the thrust setpoint is zero; the azimuth holds where it is;
 * feedback every period: the actual thrust, azimuth and propeller speed of the simulated thruster, READY = 1,
   RUNNING while enabled and turning, FAULT / LOCAL_CTRL as injected;
 * faults: ``silent`` (the drive stops answering: no feedback, and its thrust spins down because the drive has
