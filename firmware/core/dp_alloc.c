@@ -457,13 +457,14 @@ static void al_chol_solve(const dp_real_t *l, uint8_t nf, dp_real_t *b)
         b[j] = s / lj[j];
     }
     for (j = nf; j > 0u; --j) {
-        /* L^T x = y:  x_j = (y_j - sum_{k>j} L_kj x_k) / L_jj */
+        /* L^T x = y by rows of L (packed rows are contiguous):  x_j = y_j / L_jj,  y_k -= L_jk x_j  (k < j) */
         const unsigned jj = j - 1u;
-        dp_real_t s = b[jj];
-        for (k = jj + 1u; k < nf; ++k) {
-            s -= l[al_tri(k) + jj] * b[k];
+        const dp_real_t *lj = &l[al_tri(jj)];
+        const dp_real_t x = b[jj] / lj[jj];
+        b[jj] = x;
+        for (k = 0; k < jj; ++k) {
+            b[k] -= lj[k] * x;
         }
-        b[jj] = s / l[al_tri(jj) + jj];
     }
 }
 
@@ -815,6 +816,9 @@ static void al_seed(dp_alloc_t *self, const dp_real_t *f0_N, const dp_real_t *al
         const dp_real_t f = (f0_N != NULL) ? f0_N[i] : DP_R(0.0);
         self->f_prev_N[i] = dp_sat(f, t->f_min_N, t->f_max_N);
         self->alpha_prev_rad[i] = (alpha0_rad != NULL) ? dp_wrap_pi(alpha0_rad[i]) : DP_R(0.0);
+        self->trig_alpha_rad[i] = self->alpha_prev_rad[i];
+        self->cos_alpha[i] = DP_COS(self->alpha_prev_rad[i]);
+        self->sin_alpha[i] = DP_SIN(self->alpha_prev_rad[i]);
         self->z_prev[i] = self->f_prev_N[i] / self->cfg.f_ref_N;
     }
 }
@@ -854,6 +858,23 @@ dp_status_t dp_alloc_reset(dp_alloc_t *self, const dp_real_t *f0_N, const dp_rea
     return DP_OK;
 }
 
+/*
+ * cos and sin of angle a for thruster i: the values kept by the last solve when a is exactly the angle they
+ * belong to (alpha0 of an unpinned or unmoved thruster: saves two libm calls each), else computed. Bitwise the
+ * same result either way.
+ */
+static void al_cos_sin(const dp_alloc_t *self, uint8_t i, dp_real_t a, dp_real_t *c, dp_real_t *s)
+{
+    const dp_real_t k = self->trig_alpha_rad[i];
+    if ((a <= k) && (a >= k)) {
+        *c = self->cos_alpha[i];
+        *s = self->sin_alpha[i];
+    } else {
+        *c = DP_COS(a);
+        *s = DP_SIN(a);
+    }
+}
+
 /* ---- QP construction ------------------------------------------------------------------------------------------- */
 
 dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t avail_mask)
@@ -876,7 +897,8 @@ dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_
     qp = &self->qp;
     nt = self->cfg.n_thr;
     n = (uint8_t)(2u * nt);
-    memset(qp, 0, sizeof(*qp));
+    /* only A needs clearing (pinned azimuth columns stay 0); H, g, lb, ub are written for every index < n */
+    memset(qp->A, 0, sizeof(qp->A));
     qp->n = n;
     /* tau_ref = (f_ref, f_ref, f_ref l_ref);  tau_s = tau_c / tau_ref */
     tref[0] = self->cfg.f_ref_N;
@@ -932,8 +954,7 @@ dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_
          * a = alpha0 + dalpha for a pinned azimuth (exact), else at alpha0 (linearisation point, D-ALLOC-1).
          */
         a = pinned ? (self->alpha_prev_rad[i] + alb) : self->alpha_prev_rad[i];
-        ca = DP_COS(a);
-        sa = DP_SIN(a);
+        al_cos_sin(self, i, a, &ca, &sa);
         qp->A[0][i] = ca;
         qp->A[1][i] = sa;
         qp->A[2][i] = (t->x_m * sa - t->y_m * ca) / self->cfg.l_ref_m;
@@ -951,22 +972,20 @@ dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_
      *   = 1/2 z^T H z + g^T z + c0,  H = 2 (diag(Q, U) + A^T W A),  g = -2 A^T W tau_s,  c0 = tau_s^T W tau_s
      */
     for (i = 0; i < n; ++i) {
-        dp_real_t gi = DP_R(0.0);
-        for (j = 0; j <= i; ++j) {
-            dp_real_t h = DP_R(0.0);
-            for (r = 0; r < DP_DOF; ++r) {
-                h += qp->A[r][i] * self->cfg.W[r] * qp->A[r][j];
-            }
-            if (i == j) {
-                h += d[i];
-            }
-            qp->H[i][j] = DP_R(2.0) * h;
-            qp->H[j][i] = qp->H[i][j];
+        /* (A^T W)_i = (A_0i W_0, A_1i W_1, A_2i W_2): W diagonal, A has DP_DOF = 3 rows */
+        const dp_real_t aw0 = qp->A[0][i] * self->cfg.W[0];
+        const dp_real_t aw1 = qp->A[1][i] * self->cfg.W[1];
+        const dp_real_t aw2 = qp->A[2][i] * self->cfg.W[2];
+        dp_real_t *hi = qp->H[i];
+        /* H_ij = 2 (d_i delta_ij + sum_r A_ri W_r A_rj),  j <= i, mirrored */
+        for (j = 0; j < i; ++j) {
+            const dp_real_t h = DP_R(2.0) * (aw0 * qp->A[0][j] + aw1 * qp->A[1][j] + aw2 * qp->A[2][j]);
+            hi[j] = h;
+            qp->H[j][i] = h;
         }
-        for (r = 0; r < DP_DOF; ++r) {
-            gi += qp->A[r][i] * self->cfg.W[r] * qp->tau_s[r];
-        }
-        qp->g[i] = DP_R(-2.0) * gi;
+        hi[i] = DP_R(2.0) * ((aw0 * qp->A[0][i] + aw1 * qp->A[1][i] + aw2 * qp->A[2][i]) + d[i]);
+        /* g_i = -2 sum_r A_ri W_r tau_s_r */
+        qp->g[i] = DP_R(-2.0) * (aw0 * qp->tau_s[0] + aw1 * qp->tau_s[1] + aw2 * qp->tau_s[2]);
     }
     qp->c0 = DP_R(0.0);
     for (r = 0; r < DP_DOF; ++r) {
@@ -1135,7 +1154,23 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
         f_cmd_N[i] = al_sat_box(z[i] * self->cfg.f_ref_N, flo, fhi);
         alpha_cmd_rad[i] = av ? al_alpha_cmd(self, i, z[nt + i]) : self->alpha_prev_rad[i];
     }
-    dp_alloc_tau(&self->cfg, f_cmd_N, alpha_cmd_rad, tau_a);
+    /*
+     * tau_a = B(alpha_cmd) f_cmd (eq. 43, s = 0), as dp_alloc_tau; the cos/sin of alpha_cmd are kept: alpha_cmd is
+     * the next step's alpha0, whose thrust columns (build_qp) need exactly these values.
+     */
+    tau_a[0] = DP_R(0.0);
+    tau_a[1] = DP_R(0.0);
+    tau_a[2] = DP_R(0.0);
+    for (i = 0; i < nt; ++i) {
+        const dp_real_t c = DP_COS(alpha_cmd_rad[i]);
+        const dp_real_t s = DP_SIN(alpha_cmd_rad[i]);
+        self->trig_alpha_rad[i] = alpha_cmd_rad[i];
+        self->cos_alpha[i] = c;
+        self->sin_alpha[i] = s;
+        tau_a[0] += f_cmd_N[i] * c;
+        tau_a[1] += f_cmd_N[i] * s;
+        tau_a[2] += f_cmd_N[i] * (self->cfg.thr[i].x_m * s - self->cfg.thr[i].y_m * c);
+    }
     al_fill_info(info, tau_c_N, tau_a, it, (st == DP_OK) ? 1u : 0u, al_cost(self, z));
 
     /* state for the next step: (f0, alpha0), warm start (fixed variables are not hints), counters */

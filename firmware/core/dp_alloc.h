@@ -110,6 +110,9 @@ typedef struct {
     dp_alloc_qp_t qp;                         /**< scratch: the current QP */
     dp_alloc_work_t work;                     /**< scratch: the QP solver's workspace */
     dp_real_t bext_pinv[DP_QP_N_MAX][DP_DOF]; /**< B_ext^+ (scaled), set by init: idle-thruster steering */
+    dp_real_t trig_alpha_rad[DP_N_THR_MAX];   /**< angle of the kept cos/sin: alpha0 as set by init, reset, solve */
+    dp_real_t cos_alpha[DP_N_THR_MAX];        /**< cos(trig_alpha_rad): reused by the next build_qp for alpha0 */
+    dp_real_t sin_alpha[DP_N_THR_MAX];        /**< sin(trig_alpha_rad) */
     uint32_t n_calls;                         /**< successful solves */
     uint32_t n_cap_hits;                      /**< solves that hit max_iter (returned best feasible iterate) */
     uint32_t n_rejected;                      /**< calls rejected for non-finite input */

@@ -38,6 +38,7 @@ PAPER_SETTLE: dict[str, tuple[str, str]] = {
 
 #: holdfast's fix of the Case 2 ADS scheme (D-SIL-7), run beside the paper's version
 FIX = "case2-ftc-ado-ads-clamp"
+FIX2 = "case2-ftc-ado-ads-kchi-half"
 
 
 def _f(x: float | None, nd: int = 3) -> str:
@@ -210,7 +211,7 @@ def write_report(outdir: Path, n_jobs: int = 0, with_convergence: bool = True) -
     """Run all paper scenarios, write figures, metrics and report.md into outdir."""
     t0 = time.perf_counter()
     outdir.mkdir(parents=True, exist_ok=True)
-    names = [*PAPER_SCENARIOS, FIX]
+    names = [*PAPER_SCENARIOS, FIX, FIX2]
     res = runner.run_many([(n, {}) for n in names], n_jobs=n_jobs, desc="paper experiments")
     runs = dict(zip(names, res, strict=True))
     mets = {}
@@ -331,10 +332,12 @@ def fix_md(runs: dict[str, Result], mets: dict[str, dict[str, Any]]) -> list[str
          "larger chi, the larger the unreachable command, and the loop settles into a limit cycle (Figures 20, "
          "26). `case2-ftc-ado-ads-clamp` limits tau_c per axis to what the four thrusters can reach "
          "(law.tau_max = 260 kN, 260 kN, 6.27 MN m), so that beyond the reach the leak acts again. "
-         "Everything else is the paper's scheme.\n",
+         "Everything else is the paper's scheme. A second variant, `case2-ftc-ado-ads-kchi-half` (D-ADS-3, the "
+         "default holdfast ships in config/holdfast.toml), halves K_chi instead: K_chi is the gain of that wind-up "
+         "loop, since the term -M K_chi atan(chi) enters tau_c directly.\n",
          "| scheme | settle (s) | IAE x, y, psi | ITSE x, y, psi | CI (kN^2 s) | steady max abs(e) | max abs(chi) | "
          "mean abs(tau_c - tau_T) (kN, kN, kN m) |", "|---|---:|---|---|---|---|---|---|"]
-    for n in ("case2-ftc-ado", "case2-ftc-ado-ads", FIX):
+    for n in ("case2-ftc-ado", "case2-ftc-ado-ads", FIX, FIX2):
         m = mets[n]
         chi = np.abs(runs[n].out["chi"]).max(axis=0)
         L.append(f"| {n} | {_f(m['settle_time_s'], 4)} | " + ", ".join(f"{x:.4g}" for x in m["iae"]) + " | "

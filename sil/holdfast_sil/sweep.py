@@ -17,7 +17,7 @@ from . import metrics, plots, runner
 AZ_RATES_DEG_S = (5.0, 10.0, 20.0, 30.0)
 THRUST_RATES_KN_S = (5.0, 10.0, 20.0)
 INIT_AZ_DEG = (0.0, 90.0, 180.0)
-SCHEMES = ("case2-ftc-ado", "case2-ftc-ado-ads", "case2-ftc-ado-ads-clamp")
+SCHEMES = ("case2-ftc-ado", "case2-ftc-ado-ads", "case2-ftc-ado-ads-clamp", "case2-ftc-ado-ads-kchi-half")
 
 
 def grid(schemes: tuple[str, ...] = SCHEMES, az: tuple[float, ...] = AZ_RATES_DEG_S,
