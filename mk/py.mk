@@ -16,6 +16,6 @@ test-py: $(PY_EXT)
 
 lint: | deps
 	$(PY) -m ruff check sil tools tests
-	$(PY) -m mypy sil/holdfast_sil
+	$(PY) -m mypy --config-file sil/pyproject.toml sil/holdfast_sil
 
 TEST_TARGETS += test-py lint

@@ -66,7 +66,10 @@ typedef struct {
     dp_real_t f_turn_N;                       /**< idle threshold and linearisation floor f_lin, N, in [0, min f_max) */
 } dp_alloc_cfg_t;
 
-/** The QP of one step, exposed so that independent solvers can check the allocator (tests/). */
+/**
+ * The QP of one step, exposed so that independent solvers can check the allocator (tests/). dp_alloc_build_qp
+ * writes H, g, lb, ub for indices < n only (A in full); entries beyond n are left as they were.
+ */
 typedef struct {
     uint8_t n;                                /**< number of variables, 2 n_thr */
     dp_real_t H[DP_QP_N_MAX][DP_QP_N_MAX];    /**< Hessian, symmetric positive definite */
@@ -81,7 +84,8 @@ typedef struct {
 /**
  * Workspace of dp_alloc_qp_solve: the Cholesky factor of the reduced Hessian and the solver's vectors. Owned by
  * the caller (dp_alloc_t holds one); no value survives from one call to the next (the solver writes every entry
- * before reading it), so it is not part of the allocator's state. 736 B in float at DP_N_THR_MAX = 8.
+ * before reading it), so it is not part of the allocator's state. 704 B in float, 1376 B in double at
+ * DP_N_THR_MAX = 8.
  */
 typedef struct {
     dp_real_t L[DP_QP_N_MAX * (DP_QP_N_MAX + 1) / 2]; /**< H_FF = L L^T, lower, packed by rows (row r at r(r+1)/2) */
@@ -100,7 +104,7 @@ typedef struct {
     dp_vec3_t residual;      /**< tau_c - tau_achieved */
 } dp_alloc_info_t;
 
-/** Allocator state. Caller allocates; SIZE_F B in float, SIZE_D B in double at DP_N_THR_MAX = 8. */
+/** Allocator state. Caller allocates; 3068 B in float, 6072 B in double at DP_N_THR_MAX = 8. */
 typedef struct {
     dp_alloc_cfg_t cfg;
     dp_real_t f_prev_N[DP_N_THR_MAX];         /**< f0: previous command (eq. 44), N */
@@ -146,7 +150,8 @@ dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_
  * Cost (n = qp->n, n_f = free variables): set-up O(n) plus one Cholesky of the starting free block,
  * O(n_f^3 / 6); per iteration O(n^2): the reduced solve with the current factor (O(n_f^2 + n_f (n - n_f))),
  * then either a blocked step with a factor row deleted (Givens, O(n_f^2)) or the KKT test (O(n (n - n_f)))
- * with a row appended (O(n_f^2 / 2)). Iterations <= min(max_iter, DP_ALLOC_ITER_MAX). Stack: a few words.
+ * with a row appended (O(n_f^2 / 2)). Iterations <= min(max_iter, DP_ALLOC_ITER_MAX). Stack: 136 B (M4F, with
+ * the kernels it calls inline; the factor and vectors are in work).
  * @return DP_OK at a KKT point; DP_ERR_NOT_CONVERGED at the cap (z feasible); DP_ERR_SINGULAR if a reduced
  *         Hessian is not positive definite (z then is the last feasible iterate); DP_ERR_INVAL for a NULL
  *         argument or qp->n outside 1..DP_QP_N_MAX.

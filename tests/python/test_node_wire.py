@@ -41,7 +41,8 @@ def db() -> Any:
 
 def load(variant: str) -> ModuleType:
     try:
-        return importlib.import_module({"double": "holdfast_sil._hf_node_d", "float": "holdfast_sil._hf_node_f"}[variant])
+        name = {"double": "holdfast_sil._hf_node_d", "float": "holdfast_sil._hf_node_f"}[variant]
+        return importlib.import_module(name)
     except ImportError as exc:  # pragma: no cover - the build makes it
         pytest.fail(f"node cffi module not built (make pybind): {exc}")
 

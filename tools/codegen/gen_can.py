@@ -8,9 +8,9 @@ rounding on encode), so the C codec and the Python side (cantools loading the sa
 
 One post-processing step: cantools' encode helper for unsigned signals takes a ``double``, which on a Cortex-M4F
 (single-precision FPU) pulls libgcc's soft-double routines into the firmware. It is replaced by the same helper in
-float32 (renamed cantools_unsigned_from_float) returning ``uint32_t`` (every unsigned signal in the DBC is at most 16 bits wide, and every caller passes a
-rounded float). The replacement is exact-text: a cantools version that changes the helper fails the build here
-instead of silently shipping double arithmetic.
+float32 (renamed cantools_unsigned_from_float) returning ``uint32_t`` (every unsigned signal in the DBC is at most
+16 bits wide, and every caller passes a rounded float). The replacement is exact-text: a cantools version that
+changes the helper fails the build here instead of silently shipping double arithmetic.
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ import re
 import subprocess
 import sys
 from pathlib import Path
-
 
 DOUBLE_HELPER = """static uint64_t cantools_unsigned_from_double(double value)
 {
