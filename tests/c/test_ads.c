@@ -21,6 +21,7 @@
 #include "dp_math.h"
 #include "dp_model.h"
 #include "vec_reader.h"
+#include "helpers.h"
 
 #if DP_REAL_DOUBLE
 #define ADS_RTOL 1e-12
@@ -30,30 +31,9 @@
 
 static vec_t vec;
 
-static dp_real_t make_nan(void)
-{
-    volatile dp_real_t z = DP_R(0.0);
-    return z / z;
-}
-
-static void set3(dp_vec3_t v, const double *x)
-{
-    v[0] = (dp_real_t)x[0];
-    v[1] = (dp_real_t)x[1];
-    v[2] = (dp_real_t)x[2];
-}
-
 static void paper_model(dp_model_t *m)
 {
-    memset(m, 0, sizeof(*m));
-    m->M[0][0] = DP_R(1.610242e6);
-    m->M[1][1] = DP_R(2.18685e6);
-    m->M[2][2] = DP_R(4.2522e8);
-    m->D[0][0] = DP_R(6.59397e2);
-    m->D[1][1] = DP_R(1.018375e3);
-    m->D[1][2] = DP_R(3.501e4);
-    m->D[2][1] = DP_R(2.187e4);
-    m->D[2][2] = DP_R(3.3566e5);
+    tu_paper_model_fill(m);
     assert_int_equal(dp_model_init(m), DP_OK);
 }
 
@@ -93,8 +73,8 @@ static void run_sequence(const char *path)
     assert_int_equal(dp_model_init(&model), DP_OK);
     memset(&cfg, 0, sizeof(cfg));
     cfg.enable = 1;
-    set3(cfg.K_chi, vec_param(&vec, "K_chi", &n));
-    set3(cfg.chi_max, vec_param(&vec, "chi_max", &n));
+    tu_set3(cfg.K_chi, vec_param(&vec, "K_chi", &n));
+    tu_set3(cfg.chi_max, vec_param(&vec, "chi_max", &n));
     assert_int_equal(dp_ads_init(&ads, &cfg, &model), DP_OK);
     c_tT = vec_col_req(&vec, "tau_T0");
     c_tc = vec_col_req(&vec, "tau_c0");
@@ -111,9 +91,9 @@ static void run_sequence(const char *path)
         const double *row = vec.data[k];
         dp_vec3_t tT, tc;
         const uint32_t before = ads.n_clamped;
-        set3(tT, row + c_tT);
-        set3(tc, row + c_tc);
-        set3(ads.chi, row + c_chi);
+        tu_set3(tT, row + c_tT);
+        tu_set3(tc, row + c_tc);
+        tu_set3(ads.chi, row + c_chi);
         dp_ads_update(&ads, tT, tc, (dp_real_t)vec_param1(&vec, "dt"));
         for (i = 0; i < 3; ++i) {
             const double e = fabs((double)ads.chi[i] - row[c_chin + i]);
@@ -131,8 +111,8 @@ static void run_sequence(const char *path)
     for (k = 0; k < vec.n_rows; ++k) {
         const double *row = vec.data[k];
         dp_vec3_t tT, tc;
-        set3(tT, row + c_tT);
-        set3(tc, row + c_tc);
+        tu_set3(tT, row + c_tT);
+        tu_set3(tc, row + c_tc);
         dp_ads_update(&ads, tT, tc, (dp_real_t)vec_param1(&vec, "dt"));
         for (i = 0; i < 3; ++i) {
             worst_free = fmax(worst_free, fabs((double)ads.chi[i] - row[c_chin + i]) / scale);
@@ -179,12 +159,12 @@ static void test_init_validation(void **state)
     EXPECT((c.enable = 0, c.K_chi[1] = DP_R(0.0)), DP_OK);
     EXPECT(c.K_chi[1] = DP_R(1.001e3), DP_ERR_INVAL);
     EXPECT(c.K_chi[1] = DP_R(1.0e3), DP_OK);
-    EXPECT(c.K_chi[0] = make_nan(), DP_ERR_NANINF);
-    EXPECT((c.enable = 0, c.K_chi[0] = make_nan()), DP_ERR_NANINF);
+    EXPECT(c.K_chi[0] = tu_nan(), DP_ERR_NANINF);
+    EXPECT((c.enable = 0, c.K_chi[0] = tu_nan()), DP_ERR_NANINF);
     EXPECT(c.chi_max[2] = DP_R(0.0), DP_ERR_INVAL);
     EXPECT(c.chi_max[2] = DP_R(-1.0), DP_ERR_INVAL);
     EXPECT(c.chi_max[2] = DP_R(1.5e3), DP_ERR_INVAL);
-    EXPECT(c.chi_max[2] = make_nan(), DP_ERR_NANINF);
+    EXPECT(c.chi_max[2] = tu_nan(), DP_ERR_NANINF);
 #undef EXPECT
 }
 
@@ -210,11 +190,11 @@ static void test_disabled_and_reject(void **state)
     dp_ads_update(&a, tT, tc, DP_R(0.1));
     assert_true(a.chi[0] < DP_R(0.0)); /* tau_T < tau_c: chi goes negative (eq. 29) */
     dp_vcopy(keep, a.chi);
-    bad[2] = make_nan();
+    bad[2] = tu_nan();
     dp_ads_update(&a, bad, tc, DP_R(0.1));
     dp_ads_update(&a, tT, bad, DP_R(0.1));
     dp_ads_update(&a, tT, tc, DP_R(0.0));
-    dp_ads_update(&a, tT, tc, make_nan());
+    dp_ads_update(&a, tT, tc, tu_nan());
     assert_int_equal(a.n_rejected, 4u);
     assert_memory_equal(a.chi, keep, sizeof(keep));
     dp_ads_reset(&a);

@@ -28,6 +28,7 @@
 #include "dp_math.h"
 #include "dp_model.h"
 #include "vec_reader.h"
+#include "helpers.h"
 
 #if DP_REAL_DOUBLE
 #define LAW_RTOL 1e-10
@@ -39,19 +40,6 @@
 
 static vec_t vec;
 
-static dp_real_t make_nan(void)
-{
-    volatile dp_real_t z = DP_R(0.0);
-    return z / z;
-}
-
-static void set3(dp_vec3_t v, const double *x)
-{
-    v[0] = (dp_real_t)x[0];
-    v[1] = (dp_real_t)x[1];
-    v[2] = (dp_real_t)x[2];
-}
-
 static void set3c(dp_vec3_t v, double a, double b, double c)
 {
     v[0] = (dp_real_t)a;
@@ -61,15 +49,7 @@ static void set3c(dp_vec3_t v, double a, double b, double c)
 
 static void paper_model(dp_model_t *m)
 {
-    memset(m, 0, sizeof(*m));
-    m->M[0][0] = DP_R(1.610242e6);
-    m->M[1][1] = DP_R(2.18685e6);
-    m->M[2][2] = DP_R(4.2522e8);
-    m->D[0][0] = DP_R(6.59397e2);
-    m->D[1][1] = DP_R(1.018375e3);
-    m->D[1][2] = DP_R(3.501e4);
-    m->D[2][1] = DP_R(2.187e4);
-    m->D[2][2] = DP_R(3.3566e5);
+    tu_paper_model_fill(m);
     assert_int_equal(dp_model_init(m), DP_OK);
 }
 
@@ -157,24 +137,24 @@ static void test_law_vectors(void **state)
     }
     assert_int_equal(dp_model_init(&model), DP_OK);
     memset(&cfg, 0, sizeof(cfg));
-    set3(cfg.K1, vec_param(&vec, "K1", &n));
-    set3(cfg.eps1, vec_param(&vec, "eps1", &n));
+    tu_set3(cfg.K1, vec_param(&vec, "K1", &n));
+    tu_set3(cfg.eps1, vec_param(&vec, "eps1", &n));
     cfg.r1 = (dp_real_t)vec_param1(&vec, "r1");
-    set3(cfg.lambda, vec_param(&vec, "lambda", &n));
+    tu_set3(cfg.lambda, vec_param(&vec, "lambda", &n));
     cfg.rho = (dp_real_t)vec_param1(&vec, "rho");
-    set3(cfg.K2, vec_param(&vec, "K2", &n));
-    set3(cfg.eps2, vec_param(&vec, "eps2", &n));
+    tu_set3(cfg.K2, vec_param(&vec, "K2", &n));
+    tu_set3(cfg.eps2, vec_param(&vec, "eps2", &n));
     cfg.r2 = (dp_real_t)vec_param1(&vec, "r2");
-    set3(cfg.K_chi, vec_param(&vec, "K_chi", &n));
-    set3(cfg.phidot_delta, vec_param(&vec, "phidot_delta", &n));
+    tu_set3(cfg.K_chi, vec_param(&vec, "K_chi", &n));
+    tu_set3(cfg.phidot_delta, vec_param(&vec, "phidot_delta", &n));
     cfg.phidot_tau_s = (dp_real_t)vec_param1(&vec, "phidot_tau_s");
-    set3(cfg.theta_delta, vec_param(&vec, "theta_delta", &n));
-    set3(cfg.nitsm_k1, vec_param(&vec, "k1", &n));
-    set3(cfg.nitsm_k2, vec_param(&vec, "k2", &n));
-    set3(cfg.nitsm_k3, vec_param(&vec, "k3", &n));
-    set3(cfg.nitsm_k4, vec_param(&vec, "k4", &n));
-    set3(cfg.tau_max, vec_param(&vec, "tau_max", &n));
-    set3(cfg.int_max, vec_param(&vec, "int_max", &n));
+    tu_set3(cfg.theta_delta, vec_param(&vec, "theta_delta", &n));
+    tu_set3(cfg.nitsm_k1, vec_param(&vec, "k1", &n));
+    tu_set3(cfg.nitsm_k2, vec_param(&vec, "k2", &n));
+    tu_set3(cfg.nitsm_k3, vec_param(&vec, "k3", &n));
+    tu_set3(cfg.nitsm_k4, vec_param(&vec, "k4", &n));
+    tu_set3(cfg.tau_max, vec_param(&vec, "tau_max", &n));
+    tu_set3(cfg.int_max, vec_param(&vec, "int_max", &n));
 
     for (k = 0; k < vec.n_rows; ++k) {
         const double *row = vec.data[k];
@@ -196,14 +176,14 @@ static void test_law_vectors(void **state)
         assert_int_equal(dp_law_init(&law, &cfg, &model), DP_OK);
         ++per_kind[cfg.kind];
         for (j = 0; j < 9; ++j) {
-            set3(in[j], row + vec_col_req(&vec, in_cols[j]));
+            tu_set3(in[j], row + vec_col_req(&vec, in_cols[j]));
         }
         law.have_prev = (int)row[vec_col_req(&vec, "have_prev")];
-        set3(law.int_sgn, row + vec_col_req(&vec, "int_sgn0"));
-        set3(law.phi_prev, row + vec_col_req(&vec, "phi_prev0"));
-        set3(law.phi_dot_filt, row + vec_col_req(&vec, "phi_dot_filt0"));
-        set3(law.tau_s, row + vec_col_req(&vec, "tau_s0"));
-        set3(law.nitsm_int, row + vec_col_req(&vec, "nitsm_int0"));
+        tu_set3(law.int_sgn, row + vec_col_req(&vec, "int_sgn0"));
+        tu_set3(law.phi_prev, row + vec_col_req(&vec, "phi_prev0"));
+        tu_set3(law.phi_dot_filt, row + vec_col_req(&vec, "phi_dot_filt0"));
+        tu_set3(law.tau_s, row + vec_col_req(&vec, "tau_s0"));
+        tu_set3(law.nitsm_int, row + vec_col_req(&vec, "nitsm_int0"));
         before = law;
         dp_law_compute(&law, in[0], in[1], in[2], in[3], in[4], in[5], in[6], in[7], in[8], dt, &sig);
         /* pure: the state is bit-identical after compute */
@@ -320,14 +300,14 @@ static void test_init_validation(void **state)
     EXPECT(c.K1[0] = DP_R(0.0), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.K1[0] = DP_R(100.0), DP_LAW_FTC, DP_OK);
     EXPECT(c.K1[0] = DP_R(100.5), DP_LAW_FTC, DP_ERR_INVAL);
-    EXPECT(c.K1[2] = make_nan(), DP_LAW_FTC, DP_ERR_NANINF);
+    EXPECT(c.K1[2] = tu_nan(), DP_LAW_FTC, DP_ERR_NANINF);
     EXPECT(c.eps1[1] = DP_R(-0.1), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.eps1[1] = DP_R(0.0), DP_LAW_FTC, DP_OK);
     EXPECT(c.eps1[1] = DP_R(101.0), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.r1 = DP_R(0.0), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.r1 = DP_R(1.0), DP_LAW_FTC, DP_OK);
     EXPECT(c.r1 = DP_R(1.5), DP_LAW_FTC, DP_ERR_INVAL);
-    EXPECT(c.r1 = make_nan(), DP_LAW_FTC, DP_ERR_NANINF);
+    EXPECT(c.r1 = tu_nan(), DP_LAW_FTC, DP_ERR_NANINF);
     EXPECT(c.lambda[2] = DP_R(-1.0), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.lambda[2] = DP_R(200.0), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.rho = DP_R(0.0), DP_LAW_FTC, DP_ERR_INVAL);
@@ -335,7 +315,7 @@ static void test_init_validation(void **state)
     EXPECT(c.K2[1] = DP_R(0.0), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.K2[1] = DP_R(1e3), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.eps2[0] = DP_R(-1.0), DP_LAW_FTC, DP_ERR_INVAL);
-    EXPECT(c.eps2[0] = make_nan(), DP_LAW_FTC, DP_ERR_NANINF);
+    EXPECT(c.eps2[0] = tu_nan(), DP_LAW_FTC, DP_ERR_NANINF);
     EXPECT(c.r2 = DP_R(-0.5), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.r2 = DP_R(2.0), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.K_chi[0] = DP_R(-0.1), DP_LAW_FTC, DP_ERR_INVAL);
@@ -344,7 +324,7 @@ static void test_init_validation(void **state)
     /* mode-specific fields: range-checked when used, finite always */
     EXPECT(c.phidot_delta[1] = DP_R(0.0), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT((c.phidot_mode = DP_PHIDOT_PRINTED, c.phidot_delta[1] = DP_R(0.0)), DP_LAW_FTC, DP_OK);
-    EXPECT((c.phidot_mode = DP_PHIDOT_PRINTED, c.phidot_delta[1] = make_nan()), DP_LAW_FTC, DP_ERR_NANINF);
+    EXPECT((c.phidot_mode = DP_PHIDOT_PRINTED, c.phidot_delta[1] = tu_nan()), DP_LAW_FTC, DP_ERR_NANINF);
     EXPECT((c.phidot_mode = DP_PHIDOT_DIFF, c.phidot_tau_s = DP_R(-0.1)), DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT((c.phidot_mode = DP_PHIDOT_DIFF, c.phidot_tau_s = DP_R(0.0)), DP_LAW_FTC, DP_OK);
     EXPECT(c.phidot_tau_s = DP_R(-0.1), DP_LAW_FTC, DP_OK);
@@ -356,9 +336,9 @@ static void test_init_validation(void **state)
     EXPECT(c.nitsm_k2[1] = DP_R(101.0), DP_LAW_NITSM, DP_ERR_INVAL);
     EXPECT(c.nitsm_k3[2] = DP_R(-1.0), DP_LAW_NITSM, DP_ERR_INVAL);
     EXPECT(c.nitsm_k1[0] = DP_R(0.0), DP_LAW_NITSM, DP_OK);
-    EXPECT(c.nitsm_k3[0] = make_nan(), DP_LAW_FTC, DP_ERR_NANINF);
+    EXPECT(c.nitsm_k3[0] = tu_nan(), DP_LAW_FTC, DP_ERR_NANINF);
     EXPECT(c.tau_max[2] = DP_R(0.0), DP_LAW_FTC, DP_ERR_INVAL);
-    EXPECT(c.tau_max[2] = make_nan(), DP_LAW_FTC, DP_ERR_NANINF);
+    EXPECT(c.tau_max[2] = tu_nan(), DP_LAW_FTC, DP_ERR_NANINF);
     EXPECT(c.int_max[0] = DP_R(-1.0), DP_LAW_SFTC, DP_ERR_INVAL);
 #undef EXPECT
 }
@@ -533,8 +513,8 @@ static void test_update_reject_and_clamps(void **state)
     keep = l;
     dp_law_update(&l, NULL, DP_R(0.1));
     dp_law_update(&l, &sig, DP_R(0.0));
-    dp_law_update(&l, &sig, make_nan());
-    sig.e_v_tilde[1] = make_nan();
+    dp_law_update(&l, &sig, tu_nan());
+    sig.e_v_tilde[1] = tu_nan();
     dp_law_update(&l, &sig, DP_R(0.1));
     assert_int_equal(l.n_rejected, 4u);
     keep.n_rejected = 4u;

@@ -22,6 +22,7 @@
 #include "dp_math.h"
 #include "dp_model.h"
 #include "vec_reader.h"
+#include "helpers.h"
 
 #if DP_REAL_DOUBLE
 #define RTOL_POW 1e-13
@@ -43,12 +44,6 @@
 
 static vec_t vec;
 
-static dp_real_t make_nan(void)
-{
-    volatile dp_real_t z = DP_R(0.0);
-    return z / z;
-}
-
 static dp_real_t make_inf(void)
 {
     volatile dp_real_t big = DP_REAL_MAX;
@@ -66,13 +61,13 @@ static void test_isfinite(void **state)
     assert_true(dp_isfinite(DP_REAL_MAX));
     assert_true(dp_isfinite(-DP_REAL_MAX));
     assert_true(dp_isfinite(DP_REAL_MAX / DP_R(1e30) / DP_R(1e30) / DP_R(1e30) * DP_R(1e-30))); /* tiny */
-    assert_false(dp_isfinite(make_nan()));
-    assert_false(dp_isfinite(-make_nan()));
+    assert_false(dp_isfinite(tu_nan()));
+    assert_false(dp_isfinite(-tu_nan()));
     assert_false(dp_isfinite(make_inf()));
     assert_false(dp_isfinite(-make_inf()));
     assert_true(dp_all_finite(v, 3));
     assert_true(dp_all_finite(NULL, 0));
-    v[2] = make_nan();
+    v[2] = tu_nan();
     assert_false(dp_all_finite(v, 3));
     assert_true(dp_all_finite(v, 2));
     v[2] = make_inf();
@@ -91,7 +86,7 @@ static void test_sgn_edges(void **state)
     assert_true(dp_sgn(make_inf()) == DP_R(1.0));
     assert_true(dp_sgn(-make_inf()) == DP_R(-1.0));
 #ifndef HOLDFAST_FINITE_MATH
-    assert_true(dp_sgn(make_nan()) == DP_R(0.0));
+    assert_true(dp_sgn(tu_nan()) == DP_R(0.0));
 #endif
 }
 
@@ -116,7 +111,7 @@ static void test_sgnr_zero_exact(void **state)
         assert_true(dp_isfinite(dp_sgnr_slope(DP_R(0.0), rs[i], DP_R(1e-3))));
     }
 #ifndef HOLDFAST_FINITE_MATH
-    assert_false(dp_isfinite(dp_sgnr(make_nan(), DP_R(0.6))));
+    assert_false(dp_isfinite(dp_sgnr(tu_nan(), DP_R(0.6))));
 #endif
     /* r = 1 is the identity */
     assert_true(dp_sgnr(DP_R(-2.5), DP_R(1.0)) == DP_R(-2.5));
@@ -257,7 +252,7 @@ static void test_wrap_edges(void **state)
     /* non-finite input is returned unchanged */
     assert_true(dp_wrap_pi(make_inf()) == make_inf());
 #ifndef HOLDFAST_FINITE_MATH
-    assert_false(dp_isfinite(dp_wrap_pi(make_nan())));
+    assert_false(dp_isfinite(dp_wrap_pi(tu_nan())));
 #endif
 }
 
@@ -398,7 +393,7 @@ static void test_inverse_singular(void **state)
     assert_int_equal(dp_mat3_inv(out, rank2), DP_ERR_SINGULAR);
     /* 1..9 is exactly singular; rounding leaves |det| far below 1e-12 of the row-norm product */
     assert_int_equal(dp_mat3_inv(out, nearly), DP_ERR_SINGULAR);
-    bad[1][1] = make_nan();
+    bad[1][1] = tu_nan();
     assert_int_equal(dp_mat3_inv(out, (const dp_real_t(*)[DP_DOF])bad), DP_ERR_SINGULAR);
     bad[1][1] = make_inf();
     assert_int_equal(dp_mat3_inv(out, (const dp_real_t(*)[DP_DOF])bad), DP_ERR_SINGULAR);
@@ -414,15 +409,7 @@ static void test_inverse_singular(void **state)
 
 static void paper_model(dp_model_t *m)
 {
-    memset(m, 0, sizeof(*m));
-    m->M[0][0] = DP_R(1.610242e6);
-    m->M[1][1] = DP_R(2.18685e6);
-    m->M[2][2] = DP_R(4.2522e8);
-    m->D[0][0] = DP_R(6.59397e2);
-    m->D[1][1] = DP_R(1.018375e3);
-    m->D[1][2] = DP_R(3.501e4);
-    m->D[2][1] = DP_R(2.187e4);
-    m->D[2][2] = DP_R(3.3566e5);
+    tu_paper_model_fill(m);
 }
 
 static void test_model_init(void **state)
@@ -442,7 +429,7 @@ static void test_model_init(void **state)
     /* each failure: distinct status, Minv untouched */
     paper_model(&m);
     m.Minv[0][0] = DP_R(7.0);
-    m.D[2][0] = make_nan();
+    m.D[2][0] = tu_nan();
     keep = m;
     assert_int_equal(dp_model_init(&m), DP_ERR_NANINF);
     assert_true(m.Minv[0][0] == keep.Minv[0][0]);

@@ -24,6 +24,7 @@
 #include "dp_model.h"
 #include "dp_observer.h"
 #include "vec_reader.h"
+#include "helpers.h"
 
 #if DP_REAL_DOUBLE
 #define STEP_RTOL 1e-9
@@ -32,19 +33,6 @@
 #endif
 
 static vec_t vec;
-
-static dp_real_t make_nan(void)
-{
-    volatile dp_real_t z = DP_R(0.0);
-    return z / z;
-}
-
-static void set3(dp_vec3_t v, const double *x)
-{
-    v[0] = (dp_real_t)x[0];
-    v[1] = (dp_real_t)x[1];
-    v[2] = (dp_real_t)x[2];
-}
 
 static void load_model(dp_model_t *m, const vec_t *v)
 {
@@ -68,12 +56,12 @@ static void load_cfg(dp_obs_cfg_t *c, const vec_t *v)
     int n = 0;
     memset(c, 0, sizeof(*c));
     c->kind = (dp_obs_kind_t)(int)vec_param1(v, "kind");
-    set3(c->L_d, vec_param(v, "L_d", &n));
-    set3(c->eps0, vec_param(v, "eps0", &n));
+    tu_set3(c->L_d, vec_param(v, "L_d", &n));
+    tu_set3(c->eps0, vec_param(v, "eps0", &n));
     c->r = (dp_real_t)vec_param1(v, "r");
-    set3(c->K0, vec_param(v, "K0", &n));
-    set3(c->L_hat0, vec_param(v, "L_hat0", &n));
-    set3(c->L_hat_max, vec_param(v, "L_hat_max", &n));
+    tu_set3(c->K0, vec_param(v, "K0", &n));
+    tu_set3(c->L_hat0, vec_param(v, "L_hat0", &n));
+    tu_set3(c->L_hat_max, vec_param(v, "L_hat_max", &n));
 }
 
 static void paper_cfg(dp_obs_cfg_t *c, dp_obs_kind_t kind)
@@ -94,15 +82,7 @@ static void paper_cfg(dp_obs_cfg_t *c, dp_obs_kind_t kind)
 
 static void paper_model(dp_model_t *m)
 {
-    memset(m, 0, sizeof(*m));
-    m->M[0][0] = DP_R(1.610242e6);
-    m->M[1][1] = DP_R(2.18685e6);
-    m->M[2][2] = DP_R(4.2522e8);
-    m->D[0][0] = DP_R(6.59397e2);
-    m->D[1][1] = DP_R(1.018375e3);
-    m->D[1][2] = DP_R(3.501e4);
-    m->D[2][1] = DP_R(2.187e4);
-    m->D[2][2] = DP_R(3.3566e5);
+    tu_paper_model_fill(m);
     assert_int_equal(dp_model_init(m), DP_OK);
 }
 
@@ -156,10 +136,10 @@ static void run_sequence(const char *path)
         const double *row = vec.data[k];
         dp_vec3_t nu, tau, s, d;
         uint32_t before = obs.n_lhat_clamped;
-        set3(nu, row + c_nu);
-        set3(tau, row + c_tau);
-        set3(obs.xi, row + c_xi);
-        set3(obs.L_hat, row + c_L);
+        tu_set3(nu, row + c_nu);
+        tu_set3(tau, row + c_tau);
+        tu_set3(obs.xi, row + c_xi);
+        tu_set3(obs.L_hat, row + c_L);
         dp_obs_output(&obs, nu, s, d);
         dp_obs_update(&obs, nu, tau, (dp_real_t)vec_param1(&vec, "dt"));
         for (i = 0; i < 3; ++i) {
@@ -203,8 +183,8 @@ static void run_sequence(const char *path)
         for (k = 0; k < vec.n_rows; ++k) {
             const double *row = vec.data[k];
             dp_vec3_t nu, tau, s, d;
-            set3(nu, row + c_nu);
-            set3(tau, row + c_tau);
+            tu_set3(nu, row + c_nu);
+            tu_set3(tau, row + c_tau);
             dp_obs_output(&obs, nu, s, d);
             dp_obs_update(&obs, nu, tau, (dp_real_t)vec_param1(&vec, "dt"));
             for (i = 0; i < 3; ++i) {
@@ -278,22 +258,22 @@ static void test_init_validation(void **state)
     EXPECT(c.L_d[1] = DP_R(1.1e9), DP_OBS_SMDO, DP_ERR_INVAL);
     EXPECT(c.L_d[1] = DP_R(1.0e9), DP_OBS_SMDO, DP_OK);
     EXPECT(c.L_d[1] = DP_R(0.0), DP_OBS_SMDO, DP_OK);
-    EXPECT(c.L_d[0] = make_nan(), DP_OBS_SMDO, DP_ERR_NANINF);
+    EXPECT(c.L_d[0] = tu_nan(), DP_OBS_SMDO, DP_ERR_NANINF);
     EXPECT(c.eps0[2] = DP_R(-1e-6), DP_OBS_SMDO, DP_ERR_INVAL);
     EXPECT(c.eps0[2] = DP_R(2e12), DP_OBS_SMDO, DP_ERR_INVAL);
-    EXPECT(c.eps0[2] = make_nan(), DP_OBS_SMDO, DP_ERR_NANINF);
+    EXPECT(c.eps0[2] = tu_nan(), DP_OBS_SMDO, DP_ERR_NANINF);
     EXPECT(c.r = DP_R(0.0), DP_OBS_SMDO, DP_ERR_INVAL);
     EXPECT(c.r = DP_R(1.0), DP_OBS_SMDO, DP_OK);
     EXPECT(c.r = DP_R(1.0001), DP_OBS_SMDO, DP_ERR_INVAL);
-    EXPECT(c.r = make_nan(), DP_OBS_SMDO, DP_ERR_NANINF);
+    EXPECT(c.r = tu_nan(), DP_OBS_SMDO, DP_ERR_NANINF);
     EXPECT(c.K0[0] = DP_R(0.0), DP_OBS_ADO, DP_ERR_INVAL);
     EXPECT(c.K0[0] = DP_R(0.0), DP_OBS_SMDO, DP_OK); /* K0 only used by ADO */
     EXPECT(c.K0[0] = DP_R(1.1e3), DP_OBS_ADO, DP_ERR_INVAL);
-    EXPECT(c.K0[0] = make_nan(), DP_OBS_SMDO, DP_ERR_NANINF);
+    EXPECT(c.K0[0] = tu_nan(), DP_OBS_SMDO, DP_ERR_NANINF);
     EXPECT(c.L_hat0[1] = DP_R(-1.0), DP_OBS_ADO, DP_ERR_INVAL);
     EXPECT(c.L_hat0[1] = DP_R(6.0e5), DP_OBS_ADO, DP_ERR_INVAL); /* above L_hat_max */
     EXPECT(c.L_hat_max[2] = DP_R(0.0), DP_OBS_ADO, DP_ERR_INVAL);
-    EXPECT(c.L_hat_max[2] = make_nan(), DP_OBS_ADO, DP_ERR_NANINF);
+    EXPECT(c.L_hat_max[2] = tu_nan(), DP_OBS_ADO, DP_ERR_NANINF);
 #undef EXPECT
 }
 
@@ -342,12 +322,12 @@ static void test_reset_and_reject(void **state)
     assert_true(o.L_hat[0] > DP_R(0.0)); /* reset keeps L_hat */
     /* bad input: nothing changes, counted */
     keep = o;
-    bad[1] = make_nan();
+    bad[1] = tu_nan();
     dp_obs_update(&o, bad, tau, DP_R(0.1));
     dp_obs_update(&o, nu, bad, DP_R(0.1));
     dp_obs_update(&o, nu, tau, DP_R(0.0));
     dp_obs_update(&o, nu, tau, DP_R(-0.1));
-    dp_obs_update(&o, nu, tau, make_nan());
+    dp_obs_update(&o, nu, tau, tu_nan());
     dp_obs_reset(&o, bad);
     assert_int_equal(o.n_rejected, 6u);
     assert_memory_equal(o.xi, keep.xi, sizeof(o.xi));

@@ -1,0 +1,19 @@
+/**
+ * @file helpers.h
+ * @brief Small helpers shared by the C unit tests (linked into every test binary by mk/core.mk).
+ */
+#ifndef HELPERS_H
+#define HELPERS_H
+
+#include "dp_model.h"
+
+/** A quiet NaN of the build's real type, made at run time (the compiler cannot fold it away). */
+dp_real_t tu_nan(void);
+
+/** v = (dp_real_t)x[0..2]. */
+void tu_set3(dp_vec3_t v, const double *x);
+
+/** The paper's M and D (section 4) into m, everything else zero; Minv is not computed (call dp_model_init). */
+void tu_paper_model_fill(dp_model_t *m);
+
+#endif /* HELPERS_H */
