@@ -1062,6 +1062,7 @@ static void al_fill_info(dp_alloc_info_t *info, const dp_vec3_t tau_c, const dp_
     }
     info->iterations = it;
     info->converged = conv;
+    info->saturated = 0u;
     info->cost = cost;
     for (r = 0; r < DP_DOF; ++r) {
         info->tau_achieved[r] = tau_a[r];
@@ -1196,6 +1197,9 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
     }
     if (sat) {
         dp_count(&self->n_saturated);
+        if (info != NULL) {
+            info->saturated = 1u;
+        }
     }
     if (it > self->iter_max_seen) {
         self->iter_max_seen = it;

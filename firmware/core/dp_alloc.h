@@ -102,6 +102,7 @@ typedef struct {
     dp_real_t cost;          /**< QP cost at the returned point (eq. 42 with the linearised eq. 43) */
     dp_vec3_t tau_achieved;  /**< B(alpha_cmd) f_cmd, exact (nonlinear), N, N, N m */
     dp_vec3_t residual;      /**< tau_c - tau_achieved */
+    uint8_t saturated;       /**< 1 if |residual| > 1 % of tau_ref on some axis (n_saturated) */
 } dp_alloc_info_t;
 
 /** Allocator state. Caller allocates; 3068 B in float, 6072 B in double at DP_N_THR_MAX = 8. */

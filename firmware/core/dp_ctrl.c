@@ -87,7 +87,8 @@ dp_status_t dp_ctrl_init(dp_ctrl_t *self, const dp_ctrl_cfg_t *cfg)
     if (!dp_isfinite(cfg->dt_s)) {
         return DP_ERR_NANINF;
     }
-    if (!(cfg->dt_s > DP_R(0.0)) || (cfg->dt_s > DP_R(10.0)) || ((cfg->alloc_enable != 0) && (cfg->alloc_enable != 1))) {
+    if (!(cfg->dt_s > DP_R(0.0)) || (cfg->dt_s > DP_R(10.0)) ||
+        ((cfg->alloc_enable != 0) && (cfg->alloc_enable != 1))) {
         return DP_ERR_INVAL;
     }
     st = check_limits(&cfg->limits);
@@ -294,17 +295,8 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
             safe_output(self, out);
             return ast;
         }
-        {
-            dp_real_t tref[DP_DOF];
-            uint8_t j;
-            tref[0] = self->alloc.cfg.f_ref_N;
-            tref[1] = self->alloc.cfg.f_ref_N;
-            tref[2] = self->alloc.cfg.f_ref_N * self->alloc.cfg.l_ref_m;
-            for (j = 0u; j < DP_DOF; ++j) {
-                if (DP_FABS(info.residual[j]) > DP_R(0.01) * tref[j]) {
-                    out->flags |= DP_CTRL_FLAG_SATURATED;
-                }
-            }
+        if (info.saturated != 0u) {
+            out->flags |= DP_CTRL_FLAG_SATURATED;
         }
     } else {
         dp_vcopy(out->tau_alloc, sig.tau_c);
