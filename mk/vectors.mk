@@ -27,9 +27,9 @@ $(BUILD)/fastmath-$(1)/%.o: $(CORE_DIR)/%.c $(CORE_HDR)
 	@mkdir -p $$(@D)
 	$(CC) $(CORE_CFLAGS) $(VARIANT_$(1)) -ffinite-math-only -c $$< -o $$@
 
-$(BUILD)/fastmath-$(1)/test_math: tests/c/test_math.c tests/c/vec_reader.c $(wildcard tests/c/*.h) \
+$(BUILD)/fastmath-$(1)/test_math: tests/c/test_math.c $(C_TEST_SUPPORT) $(wildcard tests/c/*.h) \
     $(patsubst %,$(BUILD)/fastmath-$(1)/%.o,$(FASTMATH_SRC))
-	$(CC) $(TEST_CFLAGS) $(VARIANT_$(1)) -DHOLDFAST_FINITE_MATH=1 tests/c/test_math.c tests/c/vec_reader.c \
+	$(CC) $(TEST_CFLAGS) $(VARIANT_$(1)) -DHOLDFAST_FINITE_MATH=1 tests/c/test_math.c $(C_TEST_SUPPORT) \
 	  $(patsubst %,$(BUILD)/fastmath-$(1)/%.o,$(FASTMATH_SRC)) -o $$@ -lcmocka -lm
 endef
 $(foreach v,$(FASTMATH_VARIANTS),$(eval $(call FASTMATH_RULES,$(v))))
