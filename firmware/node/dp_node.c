@@ -18,7 +18,7 @@
 
 #define US_PER_S 1000000u
 
-static int time_ok(dp_node_t *self, uint64_t t_us)
+int dp_node_time_ok(dp_node_t *self, uint64_t t_us)
 {
     if (t_us < self->t_last_us) {
         self->n_time_backwards++;
@@ -26,6 +26,18 @@ static int time_ok(dp_node_t *self, uint64_t t_us)
     }
     self->t_last_us = t_us;
     return 1;
+}
+
+/** Entry checks of the calls that take only the node and a time: NULL, initialised, time not backwards. */
+static dp_status_t enter(dp_node_t *self, uint64_t t_us)
+{
+    if (self == NULL) {
+        return DP_ERR_INVAL;
+    }
+    if (!self->initialised) {
+        return DP_ERR_STATE;
+    }
+    return dp_node_time_ok(self, t_us) ? DP_OK : DP_ERR_INVAL;
 }
 
 void dp_node_default_cfg(dp_node_cfg_t *cfg)
@@ -186,6 +198,20 @@ static void nav_invalid(dp_node_t *self, uint8_t bit, int bad)
     }
 }
 
+/** Body surge/sway speed from the latest NED velocity and heading: [u, v, r] = J(psi)^T [vn, ve, r] (eq. 1),
+ *  refreshed whenever either nav message is accepted (the same nu the controller is given, D-NODE-3). */
+static void nav_body_speed(dp_node_t *self)
+{
+    dp_vec3_t v_ned;
+    dp_vec3_t nu;
+    v_ned[0] = self->nav.vn_m_s;
+    v_ned[1] = self->nav.ve_m_s;
+    v_ned[2] = self->nav.r_rad_s;
+    dp_rot_tmul(nu, self->nav.psi_rad, v_ned);
+    self->nav.u_m_s = nu[0];
+    self->nav.v_m_s = nu[1];
+}
+
 dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7, dp_real_t vn_m_s,
                                  dp_real_t ve_m_s, uint64_t t_us)
 {
@@ -229,6 +255,7 @@ dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7
     self->nav.lon_e7 = lon_e7;
     self->nav.t_pos_us = t_us;
     self->nav.have_pos = 1u;
+    nav_body_speed(self);
     self->n_nav_ok++;
     nav_invalid(self, 1u, 0);
     return DP_OK;
@@ -250,6 +277,7 @@ dp_status_t dp_node_nav_attitude(dp_node_t *self, dp_real_t yaw_rad, dp_real_t y
     self->nav.r_rad_s = yawspeed_rad_s;
     self->nav.t_att_us = t_us;
     self->nav.have_att = 1u;
+    nav_body_speed(self);
     self->n_nav_ok++;
     nav_invalid(self, 2u, 0);
     return DP_OK;
@@ -270,17 +298,16 @@ int dp_node_nav_fresh(const dp_node_t *self, uint64_t t_us)
     return dp_node_nav_age_us(self, t_us) <= self->cfg.nav_stale_us;
 }
 
-/** eta and nu from the latest nav: nu = J(psi)^T [vn, ve, r] (eq. 1, earth -> body; D-NODE-3). */
+/** eta and nu from the latest nav; nu = [u, v, r] = J(psi)^T [vn, ve, r] (eq. 1, earth -> body; D-NODE-3),
+ *  kept up to date by nav_body_speed. */
 static void nav_eta_nu(const dp_node_t *self, dp_vec3_t eta, dp_vec3_t nu)
 {
-    dp_vec3_t v_ned;
     eta[0] = self->nav.x_m;
     eta[1] = self->nav.y_m;
     eta[2] = self->nav.psi_rad;
-    v_ned[0] = self->nav.vn_m_s;
-    v_ned[1] = self->nav.ve_m_s;
-    v_ned[2] = self->nav.r_rad_s;
-    dp_rot_tmul(nu, self->nav.psi_rad, v_ned);
+    nu[0] = self->nav.u_m_s;
+    nu[1] = self->nav.v_m_s;
+    nu[2] = self->nav.r_rad_s;
 }
 
 /* ---------------------------------------------------------------------------------------------------------------- */
@@ -293,7 +320,7 @@ static void thr_eval(dp_node_t *self, unsigned i, uint64_t t_us)
     dp_node_thr_reason_t why;
     if (!th->have_counter || th->t_fb_us == 0u) {
         why = DP_NODE_THR_NEVER_SEEN;
-    } else if (t_us - th->t_fb_us > self->cfg.fb_timeout_us) {
+    } else if (t_us > th->t_fb_us && t_us - th->t_fb_us > self->cfg.fb_timeout_us) {
         why = DP_NODE_THR_TIMEOUT;
         th->f_fb_N = DP_R(0.0); /* actual thrust unknown; the drive zeros it on its command timeout */
         th->good_run = 0u;
@@ -324,6 +351,17 @@ static void thr_eval(dp_node_t *self, unsigned i, uint64_t t_us)
     }
 }
 
+/** Watchdogs of every configured thruster; avail_mask bits of thrusters beyond n_thr (left by a lowered
+ *  ALC_N_THR) are cleared, so the mask never names a thruster the allocator does not have. */
+static void thr_eval_all(dp_node_t *self, uint64_t t_us)
+{
+    unsigned i;
+    self->avail_mask &= (1u << self->cfg.ctrl.alloc.n_thr) - 1u;
+    for (i = 0u; i < self->cfg.ctrl.alloc.n_thr; ++i) {
+        thr_eval(self, i, t_us);
+    }
+}
+
 dp_status_t dp_node_rx_can(dp_node_t *self, uint32_t id, const uint8_t *data, uint8_t len, uint64_t t_us)
 {
     dp_node_fb_t fb;
@@ -339,7 +377,7 @@ dp_status_t dp_node_rx_can(dp_node_t *self, uint32_t id, const uint8_t *data, ui
     if ((data == NULL && len > 0u) || len > 8u || id > 0x7FFu) {
         return DP_ERR_INVAL;
     }
-    if (!time_ok(self, t_us)) {
+    if (!dp_node_time_ok(self, t_us)) {
         return DP_ERR_INVAL;
     }
     self->n_can_rx++;
@@ -468,16 +506,10 @@ static void go_standby(dp_node_t *self)
 dp_status_t dp_node_set_mode(dp_node_t *self, dp_node_mode_t mode, uint64_t t_us)
 {
     dp_ctrl_in_t in;
-    dp_status_t st;
+    dp_status_t st = enter(self, t_us);
     unsigned i;
-    if (self == NULL) {
-        return DP_ERR_INVAL;
-    }
-    if (!self->initialised) {
-        return DP_ERR_STATE;
-    }
-    if (!time_ok(self, t_us)) {
-        return DP_ERR_INVAL;
+    if (st != DP_OK) {
+        return st;
     }
     if (mode != DP_NODE_MODE_STANDBY && mode != DP_NODE_MODE_AUTO) {
         return DP_ERR_INVAL;
@@ -489,9 +521,7 @@ dp_status_t dp_node_set_mode(dp_node_t *self, dp_node_mode_t mode, uint64_t t_us
         go_standby(self);
         return DP_OK;
     }
-    for (i = 0u; i < self->cfg.ctrl.alloc.n_thr; ++i) {
-        thr_eval(self, i, t_us);
-    }
+    thr_eval_all(self, t_us);
     if (!self->datum_valid || !dp_node_nav_fresh(self, t_us) || self->avail_mask == 0u) {
         return DP_ERR_STATE;
     }
@@ -644,6 +674,17 @@ static dp_status_t run_auto(dp_node_t *self, uint64_t t_us)
     return st;
 }
 
+/** Queue the command frame of thruster i from its command state (thrust only while enabled); advance its counter. */
+static void queue_cmd(dp_node_t *self, unsigned i)
+{
+    uint8_t data[8];
+    dp_node_thr_t *th = &self->thr[i];
+    dp_node_can_pack_cmd(i, th->cmd_counter, th->cmd_enable, (float)(th->cmd_enable ? th->f_cmd_N : DP_R(0.0)),
+                         (float)dp_wrap_pi(th->alpha_cmd_rad), data);
+    th->cmd_counter = (uint8_t)((th->cmd_counter + 1u) & 0x0Fu);
+    (void)dp_node_can_push(self, DP_NODE_CAN_ID_CMD0 + i, data);
+}
+
 static void queue_can(dp_node_t *self, uint64_t t_us)
 {
     uint8_t data[8];
@@ -651,11 +692,7 @@ static void queue_can(dp_node_t *self, uint64_t t_us)
     uint64_t age = dp_node_nav_age_us(self, t_us);
     float age_s = (age > 2550000u) ? 2.55f : (float)age * 1e-6f;
     for (i = 0u; i < self->cfg.ctrl.alloc.n_thr; ++i) {
-        dp_node_thr_t *th = &self->thr[i];
-        dp_node_can_pack_cmd(i, th->cmd_counter, th->cmd_enable, (float)(th->cmd_enable ? th->f_cmd_N : DP_R(0.0)),
-                             (float)dp_wrap_pi(th->alpha_cmd_rad), data);
-        th->cmd_counter = (uint8_t)((th->cmd_counter + 1u) & 0x0Fu);
-        (void)dp_node_can_push(self, DP_NODE_CAN_ID_CMD0 + i, data);
+        queue_cmd(self, i);
     }
     dp_node_can_pack_status(self->status_counter, (uint8_t)self->mode, (uint8_t)(self->avail_mask & 0xFFu),
                             (uint8_t)(self->alarms & 0xFFu), age_s, (uint8_t)(self->out.flags & 0xFFu),
@@ -667,25 +704,18 @@ static void queue_can(dp_node_t *self, uint64_t t_us)
 
 dp_status_t dp_node_tick(dp_node_t *self, uint64_t t_us)
 {
-    dp_status_t st = DP_OK;
+    dp_status_t st = enter(self, t_us);
     unsigned i;
     uint64_t age;
-    const unsigned n_thr = self ? self->cfg.ctrl.alloc.n_thr : 0u;
-    if (self == NULL) {
-        return DP_ERR_INVAL;
+    unsigned n_thr;
+    if (st != DP_OK) {
+        return st;
     }
-    if (!self->initialised) {
-        return DP_ERR_STATE;
-    }
-    if (!time_ok(self, t_us)) {
-        return DP_ERR_INVAL;
-    }
+    n_thr = self->cfg.ctrl.alloc.n_thr;
     self->n_ticks++;
 
     /* 1. thruster watchdogs */
-    for (i = 0u; i < n_thr; ++i) {
-        thr_eval(self, i, t_us);
-    }
+    thr_eval_all(self, t_us);
     if (self->avail_mask != ((1u << n_thr) - 1u)) {
         self->alarms |= DP_NODE_ALARM_THR_LOST;
     } else {
@@ -742,5 +772,26 @@ dp_status_t dp_node_tick(dp_node_t *self, uint64_t t_us)
         }
     }
     dp_node_mav_tick(self, t_us);
-    return (st == DP_OK) ? DP_OK : st;
+    return st;
+}
+
+dp_status_t dp_node_stop(dp_node_t *self)
+{
+    unsigned i;
+    if (self == NULL) {
+        return DP_ERR_INVAL;
+    }
+    if (!self->initialised) {
+        return DP_ERR_STATE;
+    }
+    go_standby(self);
+    /* frames still queued are superseded by the stop frames; dropping them guarantees the stop frames fit */
+    self->can_head = 0u;
+    self->can_count = 0u;
+    for (i = 0u; i < self->cfg.ctrl.alloc.n_thr; ++i) {
+        self->thr[i].f_cmd_N = DP_R(0.0);
+        self->thr[i].cmd_enable = 0u;
+        queue_cmd(self, i);
+    }
+    return DP_OK;
 }

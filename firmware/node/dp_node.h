@@ -204,7 +204,8 @@ typedef struct {
 typedef struct {
     dp_real_t x_m, y_m;        /**< north, east of the datum, m */
     dp_real_t psi_rad;         /**< heading (ATTITUDE.yaw), rad in [-pi, pi] */
-    dp_real_t u_m_s, v_m_s;    /**< body surge and sway speed (from GLOBAL_POSITION_INT vx, vy rotated by psi) */
+    dp_real_t u_m_s, v_m_s;    /**< body surge and sway speed: J(psi)^T [vn, ve] (eq. 1) with the latest heading,
+                                    updated when either nav message is accepted; the nu given to the controller */
     dp_real_t r_rad_s;         /**< yaw rate (ATTITUDE.yawspeed) */
     dp_real_t vn_m_s, ve_m_s;  /**< NED velocity, m/s */
     int32_t lat_e7, lon_e7;    /**< last accepted position, deg * 1e7 */
@@ -323,14 +324,18 @@ dp_status_t dp_node_init(dp_node_t *self, const dp_node_cfg_t *cfg, uint64_t t_u
 
 /**
  * Offer one received CAN frame. Thruster feedback frames (ids in docs/node.md) are checked in this order:
- * length (8), CRC-8, alive counter (a repeat or a step larger than cnt_max_delta is refused; the counter
- * reference then resynchronises to the refused frame so the next in-sequence frame is accepted), decoded ranges.
+ * length (8), CRC-8, raw ranges of the DBC signals, alive counter (a repeat or a step larger than cnt_max_delta
+ * is refused; the counter reference then resynchronises to the refused frame so the next in-sequence frame is
+ * accepted). The first accepted frame after init sets the counter reference.
  * An accepted frame updates the thruster's feedback and status at once (a fault bit makes it unavailable now).
  * Cost: constant.
  * @return DP_OK (accepted, or an id the node does not consume: counted in n_can_ignored); DP_ERR_INVAL (NULL data
  *         with len > 0, len > 8, id > 0x7FF, wrong length for the id, or t_us backwards); DP_ERR_CRC; DP_ERR_SEQ;
- *         DP_ERR_RANGE; DP_ERR_STATE (not initialised). A refused frame changes nothing but counters and, for a
- *         frame with a valid CRC, the counter reference.
+ *         DP_ERR_RANGE; DP_ERR_STATE (not initialised). A refused frame of a consumed id changes nothing but
+ *         its counter (n_fb_len / n_fb_crc / n_fb_range / n_fb_seq), the thruster's run of consecutive good
+ *         frames (reset to 0: fb_recover_n counts from the next good one) and, for DP_ERR_SEQ, the counter
+ *         reference. Calls refused before the id is looked at (NULL, len > 8, id > 0x7FF) change
+ *         nothing; t_us backwards only counts n_time_backwards.
  */
 dp_status_t dp_node_rx_can(dp_node_t *self, uint32_t id, const uint8_t *data, uint8_t len, uint64_t t_us);
 
@@ -375,6 +380,18 @@ size_t dp_node_tx_can(dp_node_t *self, dp_can_frame_t *frames, size_t max);
  * @return number of bytes copied (0 when empty, cap too small for the next packet, or not initialised).
  */
 size_t dp_node_tx_mavlink(dp_node_t *self, uint8_t *buf, size_t cap);
+
+/**
+ * Immediate stop, for a port about to stop ticking the node (shutdown, loss of its own clock): the node goes to
+ * STANDBY (STATUSTEXT if it was in AUTO), every configured thruster's command becomes thrust 0 with ENABLE = 0
+ * (azimuth held; no STANDBY ramp), and the CAN output queue is replaced by exactly one such command frame per
+ * thruster, in thruster order, with each thruster's next alive counter. Frames still queued are discarded (they
+ * are superseded), so the stop frames always fit; drain them with dp_node_tx_can. Later ticks keep sending
+ * disabled zero commands until a new engage. Needs no time and never refuses an initialised node.
+ * Cost: n_thr frame encodings (constant).
+ * @return DP_OK; DP_ERR_INVAL (NULL); DP_ERR_STATE (not initialised: nothing queued).
+ */
+dp_status_t dp_node_stop(dp_node_t *self);
 
 /**
  * Request a mode change (the same path as MAV_CMD_DO_SET_MODE). Conditions and actions: see dp_node_mode_t.

@@ -779,11 +779,9 @@ dp_status_t dp_node_rx_mavlink(dp_node_t *self, const uint8_t *buf, size_t n, ui
     if (!self->initialised) {
         return DP_ERR_STATE;
     }
-    if (t_us < self->t_last_us) {
-        self->n_time_backwards++;
+    if (!dp_node_time_ok(self, t_us)) {
         return DP_ERR_INVAL;
     }
-    self->t_last_us = t_us;
     self->n_mav_rx_bytes += (uint32_t)n;
     dp_node_mav_rx(self, buf, n, t_us);
     return DP_OK;

@@ -74,6 +74,8 @@ dp_status_t dp_node_param_set_idx(dp_node_t *self, uint16_t idx, float value);
 
 /* ---- dp_node.c ---- */
 
+/** 1 and t_last_us = t_us if t_us is not earlier than the latest time seen; else 0, counted in n_time_backwards. */
+int dp_node_time_ok(dp_node_t *self, uint64_t t_us);
 /** Node-level checks of a configuration (not the controller's): DP_OK or DP_ERR_INVAL. */
 dp_status_t dp_node_validate_cfg(const dp_node_cfg_t *cfg);
 /** Nav handlers (from dp_node_mav.c). Return DP_OK, DP_ERR_NANINF or DP_ERR_RANGE (counted). */

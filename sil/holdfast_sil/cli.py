@@ -161,11 +161,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .config import ConfigError
+    from .record import RecordingError
     from .scenario import ScenarioError
     args = build_parser().parse_args(argv)
     try:
         return int(args.fn(args))
-    except (ScenarioError, linkmod.LinkError, RuntimeError) as exc:
+    except (ScenarioError, ConfigError, RecordingError, linkmod.LinkError, RuntimeError) as exc:
         print(f"holdfast-sil: error: {exc}", file=sys.stderr)
         return 2
 

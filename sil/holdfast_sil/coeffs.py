@@ -28,7 +28,6 @@ so that short waves meet the full-reflection limit 1/2 rho g (projected length) 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -161,8 +160,3 @@ def periodic_lookup(table: np.ndarray, step_deg: float = 1.0) -> list[tuple[floa
     g = np.arange(0.0, 360.0 + step_deg / 2, step_deg)
     cols = [np.interp(g, table[:, 0], table[:, j], period=360.0) for j in (1, 2, 3)]
     return [(float(cols[0][i]), float(cols[1][i]), float(cols[2][i])) for i in range(len(g))]
-
-
-def wrap_deg(x: float) -> float:
-    """Wrap degrees to [0, 360)."""
-    return x - 360.0 * math.floor(x / 360.0)

@@ -58,6 +58,24 @@ class SeaState:
     f_wind_max_hz: float = 0.5
     extra: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        for name in ("Hs_m", "T01_s", "wind_kn", "current_kn", "wind_from_deg", "wave_from_deg", "current_from_deg",
+                     "kappa", "omega_min", "omega_max", "f_wind_min_hz", "f_wind_max_hz"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"sea.{name} = {v!r}: expected a finite number")
+        for name in ("n_wave", "n_wind"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"sea.{name} = {v!r}: expected a whole number >= 1")
+        if not isinstance(self.gusts, bool):
+            raise ValueError(f"sea.gusts = {self.gusts!r}: expected true or false")
+        if min(self.Hs_m, self.wind_kn, self.current_kn, self.kappa) < 0.0:
+            raise ValueError("sea.Hs_m, wind_kn, current_kn and kappa must be >= 0")
+        if not (self.T01_s > 0.0 and 0.0 < self.omega_min < self.omega_max
+                and 0.0 < self.f_wind_min_hz < self.f_wind_max_hz):
+            raise ValueError("sea: T01_s > 0, 0 < omega_min < omega_max and 0 < f_wind_min_hz < f_wind_max_hz needed")
+
     @property
     def enabled(self) -> bool:
         return self.Hs_m > 0.0 or self.wind_kn > 0.0 or self.current_kn > 0.0
@@ -119,7 +137,7 @@ class Environment:
     """Seeded, precomputed environmental loads for one run.
 
     ``load(t, psi, u, v, r)`` returns (X, Y, N) in body axes for any t on the precomputed grid (multiples of
-    ``dt_grid``); off-grid times take the nearest grid point. ``components(t, psi)`` splits it by source.
+    ``dt_grid``); off-grid times take the nearest grid point.
     """
 
     def __init__(self, sea: SeaState, duration_s: float, dt_grid: float, seed: int,
@@ -133,7 +151,6 @@ class Environment:
         n = int(math.ceil(duration_s / dt_grid)) + 8
         self.t_grid = np.arange(n) * dt_grid
         L = geom.L_m
-        self._Lm = L
         self._wind_lut = coeffs.periodic_lookup(coeffs.read_table("wind_coeffs.csv"))
         self._cur_lut = coeffs.periodic_lookup(coeffs.read_table("current_coeffs.csv"))
         self._dir_lut = coeffs.periodic_lookup(coeffs.read_table("wave_drift_dir.csv"))
@@ -209,15 +226,12 @@ class Environment:
         out[2] = w[2] * L + c[2] * L + a[2]
         return out
 
-    def _index(self, t: float) -> int:
-        k = int(t * self._inv_dt + 0.5)
-        if k >= self._n:
-            raise IndexError(f"t = {t} s is past the precomputed environment ({self._n * self.dt_grid} s)")
-        return k
-
     def load(self, t: float, psi: float, u: float = 0.0, v: float = 0.0, r: float = 0.0) -> tuple[float, float,
                                                                                                      float]:
-        """Total d = tau_wind + tau_wave + tau_cu (eq. 2) in body axes at time t and heading psi (rad)."""
+        """Total d = tau_wind + tau_wave + tau_cu (eq. 2) in body axes at time t and heading psi (rad).
+
+        The run loop's hot path (four calls per physics step): plain list lookups; a time past the grid raises
+        IndexError."""
         k = int(t * self._inv_dt + 0.5)
         psi_deg = psi * 57.29577951308232
         L = self._L
@@ -230,22 +244,6 @@ class Environment:
                 qw * cw[1] + qc * cc[1] + ga[1] * self._Ey[k],
                 (qw * cw[2] + qc * cc[2]) * L + ga[2] * self._En[k])
 
-    def components(self, t: float, psi: float) -> dict[str, tuple[float, float, float]]:
-        """The three sources of eq. (2) separately (plots, tests)."""
-        k = self._index(t)
-        psi_deg = math.degrees(psi)
-        L = self._L
-        qw = self._qw[k]
-        cw = _lut_eval(self._wind_lut, self._wf - psi_deg)
-        cc = _lut_eval(self._cur_lut, self._cf - psi_deg)
-        ga = _lut_eval(self._dir_lut, self._af - psi_deg)
-        qc = self._qc
-        return {
-            "wind": (qw * cw[0], qw * cw[1], qw * cw[2] * L),
-            "current": (qc * cc[0], qc * cc[1], qc * cc[2] * L),
-            "wave": (ga[0] * self._Ex[k], ga[1] * self._Ey[k], ga[2] * self._En[k]),
-        }
-
 
 class NoEnvironment:
     """d = 0 (the paper's section 4.1 runs without environmental action)."""
@@ -254,6 +252,3 @@ class NoEnvironment:
                                                                                                      float]:
         return 0.0, 0.0, 0.0
 
-    def components(self, t: float, psi: float) -> dict[str, tuple[float, float, float]]:
-        z = (0.0, 0.0, 0.0)
-        return {"wind": z, "current": z, "wave": z}

@@ -14,12 +14,36 @@ from collections.abc import Sequence
 from types import ModuleType, TracebackType
 from typing import Any
 
+import numpy as np
+
 from . import config as cfgmod
 
 VARIANTS = {"double": "holdfast_sil._hf_core_d", "float": "holdfast_sil._hf_core_f"}
 
 STATUS_NAMES = {0: "DP_OK", -1: "DP_ERR_INVAL", -2: "DP_ERR_NANINF", -3: "DP_ERR_RANGE", -4: "DP_ERR_SINGULAR",
                 -5: "DP_ERR_NOT_CONVERGED", -6: "DP_ERR_STATE", -7: "DP_ERR_NO_THRUSTER"}
+
+
+_NP_PRIM = {"double": np.float64, "float": np.float32, "uint8_t": np.uint8, "uint16_t": np.uint16,
+            "uint32_t": np.uint32, "int": np.intc, "int8_t": np.int8, "int32_t": np.int32}
+
+
+def struct_dtype(ffi: Any, ctype: Any) -> np.dtype:
+    """numpy dtype with the exact layout of a cffi struct type (a name such as ``"dp_ctrl_out_t"`` or a cffi
+    ctype), so that a buffer of structs decodes with no copying. The recorder and the run loop share it."""
+    ct = ffi.typeof(ctype) if isinstance(ctype, str) else ctype
+    names, formats, offsets = [], [], []
+    for fname, fld in ct.fields:
+        ty = fld.type
+        shape: tuple[int, ...] = ()
+        while ty.kind == "array":
+            shape += (ty.length,)
+            ty = ty.item
+        base = _NP_PRIM[ty.cname]
+        names.append(fname)
+        formats.append((base, shape) if shape else base)
+        offsets.append(fld.offset)
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": ffi.sizeof(ct)})
 
 
 class LinkError(RuntimeError):

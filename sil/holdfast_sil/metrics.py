@@ -22,6 +22,7 @@ Further indices:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -53,15 +54,18 @@ def trapz(y: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def errors_deg(e_rad: np.ndarray) -> np.ndarray:
-    """Copy of e with the heading column in degrees."""
+    """Copy of an (n, 3) array with its third (heading) column converted from rad to deg."""
     e = np.array(e_rad, dtype=float)
     e[:, 2] = np.degrees(e[:, 2])
     return e
 
 
-def settle_time(t: np.ndarray, e: np.ndarray, tol: tuple[float, float, float] = (SETTLE_POS_M, SETTLE_POS_M,
-                                                                                  SETTLE_PSI_DEG)) -> float | None:
-    """Earliest sample time after which every |e_i| < tol_i to the end (e in m, m, deg); None if never."""
+SETTLE_TOL = (SETTLE_POS_M, SETTLE_POS_M, SETTLE_PSI_DEG)
+
+
+def settle_time(t: np.ndarray, e: np.ndarray, tol: Sequence[float] = SETTLE_TOL) -> float | None:
+    """Earliest sample time after which every |e_i| < tol_i to the end (e (n, k) in m, m, deg, k = len(tol));
+    None if the last sample is outside."""
     inside = np.all(np.abs(e) < np.asarray(tol), axis=1)
     if not inside[-1]:
         return None
@@ -72,8 +76,8 @@ def settle_time(t: np.ndarray, e: np.ndarray, tol: tuple[float, float, float] = 
 
 
 def settle_time_axis(t: np.ndarray, e: np.ndarray) -> list[float | None]:
-    tol = (SETTLE_POS_M, SETTLE_POS_M, SETTLE_PSI_DEG)
-    return [settle_time(t, e[:, [i]], (tol[i],) * 1) for i in range(3)]  # type: ignore[arg-type]
+    """settle_time of each axis on its own (x, y, psi)."""
+    return [settle_time(t, e[:, [i]], (SETTLE_TOL[i],)) for i in range(3)]
 
 
 def compute(t: np.ndarray, e_rad: np.ndarray, tau_c: np.ndarray, tau_T: np.ndarray,

@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .metrics import errors_deg  # noqa: E402
 from .sim import Result  # noqa: E402
 
 AX3_POS = ("x (m)", "y (m)", "psi (deg)")
@@ -25,15 +26,19 @@ COLORS = ["tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "k"]
 
 
 def _pose(r: Result) -> np.ndarray:
-    p = r.eta.copy()
-    p[:, 2] = np.degrees(p[:, 2])
-    return p
+    """x m, y m, psi deg."""
+    return errors_deg(r.eta)
 
 
 def _err(r: Result) -> np.ndarray:
-    e = r.error()
-    e[:, 2] = np.degrees(e[:, 2])
-    return e
+    """e_x m, e_y m, e_psi deg (eq. 25, wrapped)."""
+    return errors_deg(r.error())
+
+
+def _ref(r: Result) -> list[float]:
+    """The setpoint in the units of _pose."""
+    x, y, psi = r.eta_d
+    return [float(x), float(y), float(np.degrees(psi))]
 
 
 def _deg_broken(a_rad: np.ndarray) -> np.ndarray:
@@ -125,16 +130,14 @@ def make_all(outdir: Path, runs: dict[str, Result], prefix: str = "") -> list[Pa
     """Write every figure whose runs are present. Returns the paths written."""
     outdir.mkdir(parents=True, exist_ok=True)
     out: list[Path] = []
-    ref_pose = None
 
     def p(name: str) -> Path:
         return outdir / f"{prefix}{name}.png"
 
     a, b = runs.get("sec41-sftc"), runs.get("sec41-nitsm")
     if a is not None and b is not None:
-        ref_pose = _pose(a)[0] * 0 + np.array([a.eta_d[0], a.eta_d[1], np.degrees(a.eta_d[2])])
         out.append(three(p("fig08a-sec41-position"), "Fig. 8a: position and heading, no disturbance", a.t,
-                         [(_lab(a), _pose(a)), (_lab(b), _pose(b))], AX3_POS, refs=list(ref_pose)))
+                         [(_lab(a), _pose(a)), (_lab(b), _pose(b))], AX3_POS, refs=_ref(a)))
         out.append(three(p("fig08b-sec41-control"), "Fig. 8b: control inputs tau_c, no disturbance", a.t,
                          [(_lab(a), _kn(a.out["tau_c"])), (_lab(b), _kn(b.out["tau_c"]))], AX3_TAU,
                          xlim=(0, 150)))
@@ -142,7 +145,7 @@ def make_all(outdir: Path, runs: dict[str, Result], prefix: str = "") -> list[Pa
                          [(_lab(a), _err(a)), (_lab(b), _err(b))], AX3_ERR, refs=[0, 0, 0], inset=(30, 150)))
     a, b = runs.get("case1-sftc-smdo"), runs.get("case1-sftc-ado")
     if a is not None and b is not None:
-        ref = [a.eta_d[0], a.eta_d[1], np.degrees(a.eta_d[2])]
+        ref = _ref(a)
         out.append(three(p("fig10-case1-position"), "Fig. 10: position and heading, sea state 1", a.t,
                          [(_lab(a), _pose(a)), (_lab(b), _pose(b))], AX3_POS, refs=ref, inset=(100, 500)))
         out.append(three(p("fig11-case1-smdo-dhat"), "Fig. 11: disturbance estimate, SMDO (sea state 1)", a.t,
@@ -159,7 +162,7 @@ def make_all(outdir: Path, runs: dict[str, Result], prefix: str = "") -> list[Pa
         r = runs.get(name)
         if r is None:
             continue
-        ref = [r.eta_d[0], r.eta_d[1], np.degrees(r.eta_d[2])]
+        ref = _ref(r)
         out.append(three(p(f"fig{nums[0]}-{name}-position"), f"Fig. {nums[0]}: position and heading, {what} "
                          "(sea state 2)", r.t, [(what, _pose(r))], AX3_POS, refs=ref, inset=(100, 500)))
         out.append(three(p(f"fig{nums[1]}-{name}-tau"), f"Fig. {nums[1]}: tau_c and thruster forces tau_T, {what}",
@@ -168,10 +171,8 @@ def make_all(outdir: Path, runs: dict[str, Result], prefix: str = "") -> list[Pa
                                  f"thruster, {what}", r))
     r = runs.get("case2-ftc-ado-ads")
     if r is not None:
-        ev = r.out["e_v"].copy()
-        evt = r.out["e_v_tilde"].copy()
-        ev[:, 2] = np.degrees(ev[:, 2])
-        evt[:, 2] = np.degrees(evt[:, 2])
+        ev = errors_deg(r.out["e_v"])
+        evt = errors_deg(r.out["e_v_tilde"])
         out.append(three(p("fig19-case2-ev"), "Fig. 19: velocity errors e_v and compensated e_v_tilde", r.t,
                          [("e_v", ev), ("e_v_tilde", evt)], ("e_u (m/s)", "e_v (m/s)", "e_r (deg/s)")))
         out.append(three(p("fig22-case2-dhat"), "Fig. 22: disturbance estimate, ADO (sea state 2)", r.t,
@@ -186,7 +187,7 @@ def make_all(outdir: Path, runs: dict[str, Result], prefix: str = "") -> list[Pa
                          [("chi", r.out["chi"])], ("chi_1 (m/s)", "chi_2 (m/s)", "chi_3 (rad/s)")))
     v = runs.get("case2-ftc-ado-ads-clamp")
     if v is not None:
-        ref = [v.eta_d[0], v.eta_d[1], np.degrees(v.eta_d[2])]
+        ref = _ref(v)
         series = [("FTC + ADO + ADS, tau_c limited (fix)", _pose(v))]
         if r is not None:
             series.append(("FTC + ADO + ADS (paper)", _pose(r)))

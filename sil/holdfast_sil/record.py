@@ -40,6 +40,9 @@ from typing import Any
 
 import numpy as np
 
+from . import config as cfgmod
+from .link import load_core, struct_dtype
+
 MAGIC = b"HFREC1\r\n"
 VERSION = 1
 HEADER = struct.Struct("<8sHHHHIII4x")
@@ -87,9 +90,6 @@ def cfg_bytes(ctrl_cfg: dict[str, Any] | None) -> bytes:
     """
     if ctrl_cfg is None:
         return b""
-    from . import config as cfgmod
-    from .link import load_core
-
     core = load_core("float")
     ffi, lib = core.ffi, core.lib
     c = ffi.new("dp_ctrl_cfg_t *")
@@ -224,7 +224,7 @@ class Recorder:
         ctype = ffi.typeof(cdata)
         if ctype.kind == "pointer":
             ctype = ctype.item
-        self._layouts[which] = _numpy_layout(ffi, ctype)
+        self._layouts[which] = struct_dtype(ffi, ctype)
         if which == "in":
             real = dict(ctype.fields)["eta"].type.item.cname
             self._layouts["source"] = SOURCE_DOUBLE if real == "double" else SOURCE_FLOAT
@@ -257,23 +257,6 @@ class Recorder:
                 rows[name][sel] = outs[name]
         self._fh.write(rows.tobytes())
         self._pending.clear()
-
-
-def _numpy_layout(ffi: Any, ctype: Any) -> np.dtype:
-    prim = {"double": np.float64, "float": np.float32, "uint8_t": np.uint8, "uint16_t": np.uint16,
-            "uint32_t": np.uint32, "int": np.intc, "int8_t": np.int8, "int32_t": np.int32}
-    names, formats, offsets = [], [], []
-    for fname, fld in ctype.fields:
-        ty = fld.type
-        shape: tuple[int, ...] = ()
-        while ty.kind == "array":
-            shape += (ty.length,)
-            ty = ty.item
-        names.append(fname)
-        base = prim[ty.cname]
-        formats.append((base, shape) if shape else base)
-        offsets.append(fld.offset)
-    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": ffi.sizeof(ctype)})
 
 
 # -- reading and writing whole files ----------------------------------------------------------------------------

@@ -55,7 +55,7 @@ def step_convergence(name: str = "case2-ftc-ado", rates: tuple[float, ...] = (10
     for hz, r in zip(rates, res[:-1], strict=True):
         d = np.abs(r.eta - ref.eta)
         m = metrics.from_result(r)
-        rows.append({"physics_hz": hz, "h_s": 0.1 / round(hz * 0.1), "max_dx_m": float(d[:, 0].max()),
+        rows.append({"physics_hz": hz, "h_s": r.info["h_s"], "max_dx_m": float(d[:, 0].max()),
                      "max_dy_m": float(d[:, 1].max()), "max_dpsi_deg": float(np.degrees(d[:, 2].max())),
                      "iae": m["iae"], "wall_s": r.wall_s})
     return rows

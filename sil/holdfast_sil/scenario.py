@@ -18,7 +18,6 @@ observer and law choice and gains. Angles in scenario files are in degrees; the 
 
 from __future__ import annotations
 
-import copy
 import math
 import tomllib
 from dataclasses import dataclass
@@ -38,7 +37,12 @@ PAPER_SCENARIOS = ["sec41-sftc", "sec41-nitsm", "case1-sftc-smdo", "case1-sftc-a
 
 TOP_KEYS = {"name", "title", "paper", "duration_s", "seed", "physics_hz", "initial", "setpoint", "sea",
             "thrusters", "config", "variant_of", "notes"}
-
+#: keys of the sub-tables build() reads ([sea] is checked against SeaState, [config] against the config file)
+TABLE_KEYS = {
+    "initial": {"eta", "nu", "f_N", "alpha_deg"},
+    "setpoint": {"eta_d"},
+    "thrusters": {"apply", "T_f_s", "T_a_s", "f_max_N", "f_min_N", "df_N_s", "dalpha_max_deg_s", "faults"},
+}
 
 class ScenarioError(ValueError):
     """A scenario file or override is malformed."""
@@ -111,86 +115,112 @@ def load_scenario(name: str, overrides: dict[str, Any] | None = None,
                   base_config: Path = cfgmod.DEFAULT_CONFIG) -> Scenario:
     """Load scenarios/NAME.toml (or a path), apply dotted overrides, validate and derive."""
     path = scenario_path(name)
-    with open(path, "rb") as fh:
-        raw = tomllib.load(fh)
-    raw = copy.deepcopy(raw)
+    try:
+        with open(path, "rb") as fh:
+            raw = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from exc
     for k, v in (overrides or {}).items():
         set_dotted(raw, k, v)
     return build(raw, base_config)
 
 
+def _num(x: Any, what: str) -> float:
+    """A finite number (TOML integer or float; not a boolean or a string)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        raise ScenarioError(f"{what}: expected a finite number, got {x!r}")
+    return float(x)
+
+
 def _vec(x: Any, n: int, what: str) -> list[float]:
-    try:
-        out = [float(v) for v in x]
-    except TypeError as exc:
-        raise ScenarioError(f"{what}: expected a list of {n} numbers") from exc
-    if len(out) != n or not all(math.isfinite(v) for v in out):
-        raise ScenarioError(f"{what}: expected {n} finite numbers, got {x!r}")
-    return out
+    if not isinstance(x, list) or len(x) != n:
+        raise ScenarioError(f"{what}: expected a list of {n} finite numbers, got {x!r}")
+    return [_num(v, what) for v in x]
+
+
+def _table(raw: dict[str, Any], key: str) -> dict[str, Any]:
+    """The sub-table raw[key] ({} if absent), with its keys checked against TABLE_KEYS."""
+    t = raw.get(key, {})
+    if not isinstance(t, dict):
+        raise ScenarioError(f"[{key}]: expected a table, got {t!r}")
+    unknown = set(t) - TABLE_KEYS.get(key, set(t))
+    if unknown:
+        raise ScenarioError(f"[{key}]: unknown keys {sorted(unknown)} (known: {', '.join(sorted(TABLE_KEYS[key]))})")
+    return t
 
 
 def build(raw: dict[str, Any], base_config: Path = cfgmod.DEFAULT_CONFIG) -> Scenario:
+    """Validate a scenario's raw tables and derive the Scenario; every malformed value is a ScenarioError."""
     unknown = set(raw) - TOP_KEYS
     if unknown:
         raise ScenarioError(f"unknown top-level keys {sorted(unknown)}")
     name = str(raw.get("name", "unnamed"))
-    duration = float(raw.get("duration_s", 500.0))
+    duration = _num(raw.get("duration_s", 500.0), "duration_s")
     if not 0 < duration <= 1.0e5:
         raise ScenarioError("duration_s must be in (0, 1e5]")
-    seed = int(raw.get("seed", 1))
-    physics_hz = float(raw.get("physics_hz", 50.0))
-    ini = raw.get("initial", {})
+    seed = raw.get("seed", 1)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f"seed: expected a whole number >= 0, got {seed!r}")
+    physics_hz = _num(raw.get("physics_hz", 50.0), "physics_hz")
+    ini = _table(raw, "initial")
     eta0 = _vec(ini.get("eta", [0, 0, 0]), 3, "initial.eta")
     nu0 = _vec(ini.get("nu", [0, 0, 0]), 3, "initial.nu")
     eta0[2] = math.radians(eta0[2])
     nu0[2] = math.radians(nu0[2])
-    eta_d = _vec(raw.get("setpoint", {}).get("eta_d", [0, 0, 0]), 3, "setpoint.eta_d")
+    eta_d = _vec(_table(raw, "setpoint").get("eta_d", [0, 0, 0]), 3, "setpoint.eta_d")
     eta_d[2] = math.radians(eta_d[2])
+    sea_spec = raw.get("sea", {"case": "none"})
+    if not isinstance(sea_spec, dict):
+        raise ScenarioError(f"[sea]: expected a table, got {sea_spec!r}")
     try:
-        sea = sea_state_from(raw.get("sea", {"case": "none"}))
+        sea = sea_state_from(sea_spec)
     except (TypeError, ValueError) as exc:
         raise ScenarioError(str(exc)) from exc
 
-    thr = dict(raw.get("thrusters", {}))
+    thr = _table(raw, "thrusters")
     apply = str(thr.get("apply", "thrusters"))
     if apply not in ("thrusters", "tau_c"):
         raise ScenarioError("thrusters.apply must be 'thrusters' or 'tau_c'")
 
-    over = copy.deepcopy(raw.get("config", {}))
-    try:
-        base = cfgmod.load(base_config, over)
-    except cfgmod.ConfigError as exc:
-        raise ScenarioError(str(exc)) from exc
-    # thruster limits: one value for the plant and the allocator
-    thr_list = copy.deepcopy(base["alloc"]["thr"])
-    for t in thr_list:
-        if "f_max_N" in thr:
-            t["f_max_N"] = float(thr["f_max_N"])
-        if "f_min_N" in thr:
-            t["f_min_N"] = float(thr["f_min_N"])
-        if "df_N_s" in thr:
-            t["df_up_N_s"] = t["df_dn_N_s"] = float(thr["df_N_s"])
-        if "dalpha_max_deg_s" in thr:
-            t["dalpha_max_rad_s"] = math.radians(float(thr["dalpha_max_deg_s"]))
-        t["sectors"] = [[s["lo_rad"], s["hi_rad"]] for s in t["sectors"]]
-    over.setdefault("alloc", {})["thr"] = thr_list
+    over = raw.get("config", {})
+    if not isinstance(over, dict):
+        raise ScenarioError(f"[config]: expected a table, got {over!r}")
     try:
         ctrl_cfg = cfgmod.load(base_config, over)
     except cfgmod.ConfigError as exc:
         raise ScenarioError(str(exc)) from exc
+    # thruster limits: one value for the plant and the allocator
+    for t in ctrl_cfg["alloc"]["thr"]:
+        if "f_max_N" in thr:
+            t["f_max_N"] = _num(thr["f_max_N"], "thrusters.f_max_N")
+        if "f_min_N" in thr:
+            t["f_min_N"] = _num(thr["f_min_N"], "thrusters.f_min_N")
+        if "df_N_s" in thr:
+            t["df_up_N_s"] = t["df_dn_N_s"] = _num(thr["df_N_s"], "thrusters.df_N_s")
+        if "dalpha_max_deg_s" in thr:
+            t["dalpha_max_rad_s"] = math.radians(_num(thr["dalpha_max_deg_s"], "thrusters.dalpha_max_deg_s"))
+    try:
+        cfgmod.flatten(ctrl_cfg)  # every value a finite number or a known enum name
+    except cfgmod.ConfigError as exc:
+        raise ScenarioError(f"config: {exc}") from exc
+    if not _num(ctrl_cfg["dt_s"], "config.dt_s") > 0.0:
+        raise ScenarioError("config.dt_s must be > 0")
     n = len(ctrl_cfg["alloc"]["thr"])
+    T_f_s = _num(thr.get("T_f_s", 1.0), "thrusters.T_f_s")
+    T_a_s = _num(thr.get("T_a_s", 0.5), "thrusters.T_a_s")
+    if T_f_s <= 0 or T_a_s <= 0:
+        raise ScenarioError("thrusters.T_f_s and T_a_s must be > 0")
     specs = [ThrusterSpec(x_m=t["x_m"], y_m=t["y_m"], f_max_N=t["f_max_N"], f_min_N=t["f_min_N"],
                           df_up_N_s=t["df_up_N_s"], df_dn_N_s=t["df_dn_N_s"],
-                          dalpha_max_rad_s=t["dalpha_max_rad_s"], T_f_s=float(thr.get("T_f_s", 1.0)),
-                          T_a_s=float(thr.get("T_a_s", 0.5)))
+                          dalpha_max_rad_s=t["dalpha_max_rad_s"], T_f_s=T_f_s, T_a_s=T_a_s)
              for t in ctrl_cfg["alloc"]["thr"]]
-    for s in specs:
-        if s.T_f_s <= 0 or s.T_a_s <= 0:
-            raise ScenarioError("thrusters.T_f_s and T_a_s must be > 0")
     f0 = _vec(ini.get("f_N", [0.0] * n), n, "initial.f_N")
     alpha0 = [math.radians(a) for a in _vec(ini.get("alpha_deg", [0.0] * n), n, "initial.alpha_deg")]
+    faults_raw = thr.get("faults", [])
+    if not isinstance(faults_raw, list) or not all(isinstance(fl, dict) for fl in faults_raw):
+        raise ScenarioError(f"thrusters.faults: expected a list of tables, got {faults_raw!r}")
     try:
-        faults = [Fault(**fl) for fl in thr.get("faults", [])]
+        faults = [Fault(**fl) for fl in faults_raw]
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"thrusters.faults: {exc}") from exc
     scn = Scenario(name=name, raw=raw, duration_s=duration, seed=seed, physics_hz=physics_hz, eta0=eta0,

@@ -14,7 +14,6 @@ decoded into numpy arrays after the run.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from .environment import Environment, NoEnvironment
-from .link import ControllerLink, make_link
+from .link import ControllerLink, make_link, struct_dtype
+from .record import Recorder
 from .scenario import Scenario
 from .thrusters import Thrusters
 from .vessel import Vessel
@@ -58,24 +58,6 @@ class Result:
         return e
 
 
-def struct_dtype(ffi: Any, cname: str) -> np.dtype:
-    """numpy dtype with the exact layout of a cffi struct (so a buffer of structs decodes with no copying)."""
-    prim = {"double": np.float64, "float": np.float32, "uint8_t": np.uint8, "uint16_t": np.uint16,
-            "uint32_t": np.uint32, "int": np.intc, "int8_t": np.int8, "int32_t": np.int32}
-    names, formats, offsets = [], [], []
-    for fname, fld in ffi.typeof(cname).fields:
-        ty = fld.type
-        shape: tuple[int, ...] = ()
-        while ty.kind == "array":
-            shape += (ty.length,)
-            ty = ty.item
-        base = prim[ty.cname]
-        names.append(fname)
-        formats.append((base, shape) if shape else base)
-        offsets.append(fld.offset)
-    return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": ffi.sizeof(cname)})
-
-
 def run(scn: Scenario, link: ControllerLink | None = None, variant: str = "double", progress: bool = False,
         record: Path | None = None, transport: str = "inproc") -> Result:
     """Run one scenario to its end and return the time histories."""
@@ -83,14 +65,7 @@ def run(scn: Scenario, link: ControllerLink | None = None, variant: str = "doubl
     own_link = link is None
     if link is None:
         link = make_link(transport, scn.ctrl_cfg, n_thr, variant)
-    recorder = None
-    if record is not None:
-        try:
-            from .record import Recorder  # type: ignore[import-not-found,unused-ignore]
-        except ImportError as exc:
-            raise RuntimeError("--record needs holdfast_sil/record.py (the replay recorder), which is not "
-                               f"installed in this tree ({exc})") from exc
-        recorder = Recorder(record, n_thr, ctrl_cfg=scn.ctrl_cfg)
+    recorder = Recorder(record, n_thr, ctrl_cfg=scn.ctrl_cfg) if record is not None else None
     try:
         return _run(scn, link, progress, recorder)
     finally:
@@ -100,7 +75,7 @@ def run(scn: Scenario, link: ControllerLink | None = None, variant: str = "doubl
             link.close()
 
 
-def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Any) -> Result:
+def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder | None) -> Result:
     dt = scn.dt_s
     n_sub = scn.n_sub
     h = dt / n_sub
@@ -139,10 +114,9 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Any) -> 
         bar = tqdm(total=n_steps, desc=scn.name, unit="step", leave=False, mininterval=0.5)
     # bumpless engage (what the node does when DP is switched on): xi = nu (= 0 = the paper's xi(0)), chi = 0,
     # previous command = thruster feedback (matters only when the thrusters start turned or running)
-    if use_thr:
-        st = link.engage(ship.eta, ship.nu, eta_d, thr.f, thr.alpha, thr.avail_mask(0.0))
-    else:
-        st = link.engage(ship.eta, ship.nu, eta_d, zeros, zeros, thr.avail_mask(0.0))
+    # thruster feedback: the model's own lists (updated in place), or zeros when tau_c acts directly (4.1)
+    f_fb, a_fb = (thr.f, thr.alpha) if use_thr else (zeros, zeros)
+    st = link.engage(ship.eta, ship.nu, eta_d, f_fb, a_fb, thr.avail_mask(0.0))
     if st != 0:
         raise RuntimeError(f"dp_ctrl_reset refused the initial state (status {st})")
     t = 0.0
@@ -152,10 +126,6 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Any) -> 
         thr.apply_faults(t)
         eta = ship.eta
         nu = ship.nu
-        if use_thr:
-            f_fb, a_fb = thr.f, thr.alpha
-        else:
-            f_fb, a_fb = zeros, zeros
         st = link.exchange(eta, nu, eta_d, f_fb, a_fb, thr.avail_mask(t))
         status[k] = st
         off = k * in_sz
@@ -176,10 +146,12 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Any) -> 
         if use_thr:
             fc = [cout.f_cmd_N[i] for i in range(n_thr)]
             ac = [cout.alpha_cmd_rad[i] for i in range(n_thr)]
+            tau_j = tau0  # B(alpha) f of the thruster state just logged: the first physics step's force
             for j in range(n_sub):
                 if j:
                     thr.apply_faults(ship.t)
-                ship.step(h, thr.tau(), load)
+                    tau_j = thr.tau()
+                ship.step(h, tau_j, load)
                 thr.step(h, fc, ac)
         else:
             for _ in range(n_sub):
@@ -205,6 +177,3 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Any) -> 
     res.info["inputs"] = np.frombuffer(bytes(buf_in), dtype=struct_dtype(ffi, "dp_ctrl_in_t"))
     return res
 
-
-def wrap(a: float) -> float:
-    return a - 2 * math.pi * math.floor((a + math.pi) / (2 * math.pi))

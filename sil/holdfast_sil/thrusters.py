@@ -48,6 +48,9 @@ class ThrusterSpec:
 
 @dataclass
 class Fault:
+    """One injected fault (see the module docstring): thruster index, kind, onset time t_s (s), thrust
+    factor for reduced_thrust, and whether / after how long (detect_s) it is reported to the controller."""
+
     thruster: int
     kind: str
     t_s: float
@@ -56,6 +59,10 @@ class Fault:
     detect_s: float = 0.0
 
     def __post_init__(self) -> None:
+        if isinstance(self.thruster, bool) or not isinstance(self.thruster, int) or self.thruster < 0:
+            raise ValueError(f"fault thruster {self.thruster!r}: expected an index >= 0")
+        if not all(isinstance(x, (int, float)) and math.isfinite(x) for x in (self.t_s, self.factor, self.detect_s)):
+            raise ValueError("fault t_s, factor and detect_s must be finite numbers")
         if self.kind not in FAULT_KINDS:
             raise ValueError(f"fault kind {self.kind!r}: expected one of {', '.join(FAULT_KINDS)}")
         if not 0.0 <= self.factor <= 1.0:
@@ -150,9 +157,7 @@ class Thrusters:
             if self._stuck[i]:
                 continue
             # alpha_dot = sat(wrap(alpha_cmd - alpha)/T_a, -dalpha_max, dalpha_max)
-            da = alpha_cmd[i] - al[i]
-            da -= 6.283185307179586 * math.floor((da + math.pi) / 6.283185307179586)
-            w = da / s.T_a_s
+            w = wrap_pi(alpha_cmd[i] - al[i]) / s.T_a_s
             wm = s.dalpha_max_rad_s
             if w > wm:
                 w = wm

@@ -28,6 +28,11 @@ def _zero_load(t: float, psi: float, u: float, v: float, r: float) -> tuple[floa
     return 0.0, 0.0, 0.0
 
 
+def _axpy(s: Sequence[float], a: float, k: Sequence[float]) -> tuple[float, float, float, float, float, float]:
+    """s + a k for the six-element RK4 stage state (unrolled: this runs three times per physics step)."""
+    return (s[0] + a * k[0], s[1] + a * k[1], s[2] + a * k[2], s[3] + a * k[3], s[4] + a * k[4], s[5] + a * k[5])
+
+
 class Vessel:
     """State and RK4 integrator of eq. (1). State is public: ``eta`` and ``nu`` as lists of three floats."""
 
@@ -82,12 +87,10 @@ class Vessel:
         f = self.deriv
         k1 = f(t, s0, tx, ty, tn, load)
         hh = 0.5 * h
-        s1 = tuple(s0[i] + hh * k1[i] for i in range(6))
-        k2 = f(t + hh, s1, tx, ty, tn, load)
-        s2 = tuple(s0[i] + hh * k2[i] for i in range(6))
-        k3 = f(t + hh, s2, tx, ty, tn, load)
-        s3 = tuple(s0[i] + h * k3[i] for i in range(6))
-        k4 = f(t + h, s3, tx, ty, tn, load)
+        k2 = f(t + hh, _axpy(s0, hh, k1), tx, ty, tn, load)
+        k3 = f(t + hh, _axpy(s0, hh, k2), tx, ty, tn, load)
+        k4 = f(t + h, _axpy(s0, h, k3), tx, ty, tn, load)
+        # s(t + h) = s(t) + h/6 (k1 + 2 k2 + 2 k3 + k4)
         h6 = h / 6.0
         s = [s0[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(6)]
         self.eta = s[0:3]

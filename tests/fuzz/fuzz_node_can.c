@@ -1,7 +1,7 @@
 /* libFuzzer: the node's CAN input path (dp_node_rx_can) interleaved with ticks, nav and mode changes.
  * Input = records. op % 4: 0 a CAN frame (id selector, length, 8 data bytes, and a flag asking the harness to
  * write the correct CRC so that the fuzzer also reaches the counter, range and status logic); 1 a tick; 2 a nav
- * fix; 3 a mode request or a setpoint. Invariants: fz_check_and_drain(). */
+ * fix; 3 a mode request, a setpoint or (op bits 0xF4 all set) dp_node_stop. Invariants: fz_check_and_drain(). */
 #include "fuzz_common.h"
 #include "dp_node_priv.h"
 
@@ -45,7 +45,27 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             (void)dp_node_nav_attitude(&g_fz_node, (dp_real_t)((int8_t)data[k + 1]) * DP_R(0.02), 0, t);
             k += 2;
         } else {
-            if (op & 0x04u) {
+            if ((op & 0xF4u) == 0xF4u) {
+                /* stop: exactly one disabled zero-thrust command per thruster, whatever was queued */
+                dp_can_frame_t fr[DP_NODE_CAN_TXQ_LEN];
+                size_t i;
+                size_t n;
+                if (dp_node_stop(&g_fz_node) != DP_OK || g_fz_node.mode != DP_NODE_MODE_STANDBY) {
+                    abort();
+                }
+                n = dp_node_tx_can(&g_fz_node, fr, DP_NODE_CAN_TXQ_LEN);
+                if (n != g_fz_node.cfg.ctrl.alloc.n_thr) {
+                    abort();
+                }
+                for (i = 0; i < n; ++i) {
+                    /* bytes 2-3: THRUST_SP, byte 1 bit 4: ENABLE (docs/node.md) */
+                    if (fr[i].id != 0x110u + i || dp_node_crc8(fr[i].id, fr[i].data) != fr[i].data[0] ||
+                        (fr[i].data[1] & 0x10u) || fr[i].data[2] || fr[i].data[3]) {
+                        abort();
+                    }
+                }
+                fz_check_and_drain();
+            } else if (op & 0x04u) {
                 (void)dp_node_set_mode(&g_fz_node, (op & 0x08u) ? DP_NODE_MODE_AUTO : DP_NODE_MODE_STANDBY, t);
             } else if (k < size) {
                 (void)dp_node_set_setpoint(&g_fz_node, (dp_real_t)(int8_t)data[k], (dp_real_t)(op >> 4), 0);

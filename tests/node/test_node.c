@@ -31,7 +31,7 @@ static uint64_t warm_up(dp_node_t *n, uint64_t t)
         t += DT_US;
         ts_nav(n, TS_LAT0, TS_LON0, 0, 0, 0.3, 0, t);
         ts_fb_all(n, (uint8_t)k, NULL, NULL, t);
-        assert_true(dp_node_tick(n, t) >= DP_ERR_NO_THRUSTER || 1);
+        assert_int_equal(dp_node_tick(n, t), DP_OK); /* STANDBY: the controller does not run */
     }
     ts_drain(n);
     return t;
@@ -491,6 +491,120 @@ static void test_tx_whole_packets(void **state)
     assert_int_equal(dp_node_tx_mavlink(n, b, 5), 0);
 }
 
+/* dp_node_stop: exactly one disabled zero-thrust command per thruster, azimuth held, next alive counters, whatever
+ * was queued; STANDBY afterwards, and later ticks keep the thrusters stopped. */
+static void test_stop(void **state)
+{
+    (void)state;
+    dp_node_t *n = fresh();
+    uint64_t t = 1000u;
+    dp_can_frame_t fr[DP_NODE_CAN_TXQ_LEN];
+    double f[4] = {20000.0, 20000.0, 20000.0, 20000.0};
+    double az[4] = {0.5, -0.5, 1.0, -1.0};
+    uint8_t next_cnt[4];
+    double alpha[4];
+    assert_int_equal(dp_node_stop(NULL), DP_ERR_INVAL);
+    t = warm_up(n, t);
+    assert_int_equal(dp_node_set_mode(n, DP_NODE_MODE_AUTO, t), DP_OK);
+    assert_int_equal(dp_node_set_setpoint(n, 20.0f, 0.0f, 0.3f), DP_OK);
+    for (unsigned k = 0; k < 10; ++k) {
+        t += DT_US;
+        ts_nav(n, TS_LAT0, TS_LON0, 0, 0, 0.3, 0, t);
+        ts_fb_all(n, (uint8_t)(8 + k), f, az, t);
+        (void)dp_node_tick(n, t); /* not drained: the stop must still fit */
+    }
+    assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
+    for (unsigned i = 0; i < 4; ++i) {
+        next_cnt[i] = n->thr[i].cmd_counter;
+        alpha[i] = n->thr[i].alpha_cmd_rad;
+    }
+    assert_true(n->thr[0].cmd_enable);
+    assert_int_equal(dp_node_stop(n), DP_OK);
+    assert_int_equal(n->mode, DP_NODE_MODE_STANDBY);
+    size_t m = dp_node_tx_can(n, fr, DP_NODE_CAN_TXQ_LEN);
+    assert_int_equal(m, 4);
+    for (unsigned i = 0; i < 4; ++i) {
+        uint8_t c;
+        int en;
+        double fc, ac;
+        assert_int_equal(fr[i].id, 0x110 + i);
+        assert_int_equal(fr[i].len, 8);
+        assert_int_equal(ts_cmd_decode(&fr[i], &c, &en, &fc, &ac), 0);
+        assert_int_equal(en, 0);
+        assert_float_equal(fc, 0.0, 0.0);
+        assert_float_equal(ac, alpha[i], 1e-4);
+        assert_int_equal(c, next_cnt[i]);
+    }
+    /* the next tick (STANDBY, no ramp left): still disabled and zero, counters continue */
+    t += DT_US;
+    ts_nav(n, TS_LAT0, TS_LON0, 0, 0, 0.3, 0, t);
+    assert_int_equal(dp_node_tick(n, t), DP_OK);
+    m = dp_node_tx_can(n, fr, DP_NODE_CAN_TXQ_LEN);
+    assert_int_equal(m, 5);
+    for (unsigned i = 0; i < 4; ++i) {
+        uint8_t c;
+        int en;
+        double fc, ac;
+        assert_int_equal(ts_cmd_decode(&fr[i], &c, &en, &fc, &ac), 0);
+        assert_int_equal(en, 0);
+        assert_float_equal(fc, 0.0, 0.0);
+        assert_int_equal(c, (next_cnt[i] + 1u) & 0x0Fu);
+    }
+    /* an uninitialised node queues nothing */
+    dp_node_cfg_t cfg;
+    dp_node_default_cfg(&cfg);
+    cfg.ctrl.alloc.n_thr = 0u;
+    assert_int_not_equal(dp_node_init(n, &cfg, 0u), DP_OK);
+    assert_int_equal(dp_node_stop(n), DP_ERR_STATE);
+    assert_int_equal(dp_node_tx_can(n, fr, DP_NODE_CAN_TXQ_LEN), 0);
+}
+
+/* nav.u_m_s, v_m_s: the NED velocity rotated into the body frame by the latest heading (eq. 1), refreshed by
+ * either message; reference written out with cos/sin in double. */
+static void test_nav_body_speed(void **state)
+{
+    (void)state;
+    dp_node_t *n = fresh();
+    const double vn = 1.2, ve = -0.7;
+    ts_nav(n, TS_LAT0, TS_LON0, vn, ve, 0.9, 0.01, 2000u);
+    assert_float_equal(n->nav.u_m_s, cos(0.9) * vn + sin(0.9) * ve, 1e-5);
+    assert_float_equal(n->nav.v_m_s, -sin(0.9) * vn + cos(0.9) * ve, 1e-5);
+    ts_nav(n, TS_LAT0, TS_LON0, vn, ve, -2.5, 0.01, 3000u);
+    assert_float_equal(n->nav.u_m_s, cos(-2.5) * vn + sin(-2.5) * ve, 1e-5);
+    assert_float_equal(n->nav.v_m_s, -sin(-2.5) * vn + cos(-2.5) * ve, 1e-5);
+}
+
+/* Lowering ALC_N_THR leaves no availability bit for a thruster the allocator no longer has. */
+static void test_n_thr_lowered(void **state)
+{
+    (void)state;
+    dp_node_t *n = fresh();
+    uint64_t t = warm_up(n, 1000u);
+    assert_int_equal(n->avail_mask, 0xF);
+    assert_int_equal(dp_node_param_set(n, "ALC_N_THR", 3.0f), DP_OK);
+    t += DT_US;
+    ts_nav(n, TS_LAT0, TS_LON0, 0, 0, 0.3, 0, t);
+    ts_fb_all(n, 8u, NULL, NULL, t);
+    assert_int_equal(dp_node_tick(n, t), DP_OK);
+    assert_int_equal(n->avail_mask, 0x7);
+    assert_false(n->alarms & DP_NODE_ALARM_THR_LOST);
+}
+
+/* A clock that starts at 0: feedback received at t = 0 is fresh at t = 0, not timed out. */
+static void test_feedback_at_time_zero(void **state)
+{
+    (void)state;
+    dp_node_cfg_t cfg;
+    uint8_t d[8];
+    dp_node_default_cfg(&cfg);
+    assert_int_equal(dp_node_init(&g_node, &cfg, 0u), DP_OK);
+    ts_fb_frame(d, 0, 0, 1, 0, 0, 1, 0, 0, 0);
+    assert_int_equal(dp_node_rx_can(&g_node, 0x120, d, 8, 0u), DP_OK);
+    assert_int_equal(dp_node_tick(&g_node, 0u), DP_OK);
+    assert_int_equal(g_node.thr[0].reason, DP_NODE_THR_RECOVERING);
+    assert_int_equal(g_node.thr[0].n_timeouts, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -504,6 +618,10 @@ int main(void)
         cmocka_unit_test(test_geodesy),
         cmocka_unit_test(test_mavlink_garbage_and_commands),
         cmocka_unit_test(test_tx_whole_packets),
+        cmocka_unit_test(test_stop),
+        cmocka_unit_test(test_nav_body_speed),
+        cmocka_unit_test(test_n_thr_lowered),
+        cmocka_unit_test(test_feedback_at_time_zero),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

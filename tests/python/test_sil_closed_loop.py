@@ -103,12 +103,13 @@ def test_cli_run_writes_metrics_json(tmp_path):
 
 
 def test_cli_record_option(tmp_path):
+    from holdfast_sil import record
     rec = tmp_path / "rec.bin"
     rc = cli.main(["run", "sec41-sftc", "--out", str(tmp_path / "o"), "--set", "duration_s=2", "--record",
                    str(rec), "--no-progress"])
-    try:
-        import holdfast_sil.record  # noqa: F401
-    except ImportError:
-        assert rc == 2  # a clear error, no crash, when the recorder is not installed
-    else:
-        assert rc == 0 and rec.exists() and rec.stat().st_size > 0
+    assert rc == 0
+    got = record.read(rec)
+    # one STEP record per control step of the 2 s run (t = 0, 0.1, ..., 2.0), outputs from the double core
+    assert len(got.steps) == 21 and got.source == record.SOURCE_DOUBLE
+    res = run("sec41-sftc", duration_s=2.0)
+    np.testing.assert_allclose(got.steps["tau_c"], res.out["tau_c"], rtol=1e-6, atol=1e-3)

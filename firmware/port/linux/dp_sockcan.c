@@ -57,9 +57,10 @@ int dp_sockcan_open(dp_sockcan_t *self, const char *ifname)
 int dp_sockcan_read(dp_sockcan_t *self, dp_can_frame_t *frame)
 {
     struct can_frame cf;
-    /* Bounded: each pass consumes one frame from the socket; a skipped frame loops to the next one, and the
-     * socket's receive queue is finite. */
-    for (;;) {
+    unsigned k;
+    /* Bounded: each pass consumes one frame (or one EINTR); a skipped frame loops to the next one, at most
+     * DP_SOCKCAN_SKIP_MAX passes, so a flood of unusable frames cannot hold the caller. */
+    for (k = 0u; k < DP_SOCKCAN_SKIP_MAX; ++k) {
         const ssize_t n = read(self->fd, &cf, sizeof(cf));
         if (n < 0) {
             if ((errno == EAGAIN) || (errno == EWOULDBLOCK)) {
@@ -84,6 +85,7 @@ int dp_sockcan_read(dp_sockcan_t *self, dp_can_frame_t *frame)
         memcpy(frame->data, cf.data, 8);
         return 1;
     }
+    return 0; /* only unusable frames so far: the rest waits for the next call */
 }
 
 int dp_sockcan_write(dp_sockcan_t *self, const dp_can_frame_t *frame)

@@ -27,10 +27,14 @@ typedef struct {
  */
 int dp_sockcan_open(dp_sockcan_t *self, const char *ifname);
 
+/** Most frames (or interrupted reads) one dp_sockcan_read passes over before it returns. */
+#define DP_SOCKCAN_SKIP_MAX 64u
+
 /**
- * Read one frame without blocking. Frames the node cannot use (extended ids, RTR, error frames) are skipped and
- * counted.
- * @return 1 (frame read), 0 (nothing waiting), -1 (socket error, errno set).
+ * Read one frame without blocking. Frames the node cannot use (extended ids, RTR, error frames, CAN FD) are
+ * skipped and counted. Cost: at most DP_SOCKCAN_SKIP_MAX read() calls.
+ * @return 1 (frame read), 0 (nothing waiting, or DP_SOCKCAN_SKIP_MAX frames skipped: call again next period),
+ *         -1 (socket error, errno set).
  */
 int dp_sockcan_read(dp_sockcan_t *self, dp_can_frame_t *frame);
 

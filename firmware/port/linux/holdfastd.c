@@ -28,7 +28,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <math.h>
 #include <time.h>
 #include <unistd.h>
 #include <arpa/inet.h>
@@ -36,7 +35,6 @@
 #include "dp_node.h"
 #include "dp_sockcan.h"
 #include "dp_udp.h"
-#include "holdfast_can.h"
 
 #define HOLDFASTD_MAX_PARAMS 32
 #define HOLDFASTD_MAV_CHUNK 1400u /* datagram payload: whole MAVLink packets, below a typical MTU */
@@ -249,45 +247,19 @@ static void pump_tx(dp_sockcan_t *can, dp_udp_t *udp)
     }
 }
 
-/* Thrust 0, enable 0, azimuth held, for thruster i (0-based), with the node's next alive counter. The frame is
- * packed by the codec generated from holdfast.dbc, one case per DBC message so an index reaches its own frame. */
-static int pack_stop(unsigned i, uint8_t counter, float alpha_rad, uint8_t out[8])
-{
-    float a = isnan(alpha_rad) ? 0.0f : alpha_rad;
-    a = (a > 3.1416f) ? 3.1416f : ((a < -3.1416f) ? -3.1416f : a);
-    memset(out, 0, 8);
-    switch (i + 1u) {
-#define HOLDFASTD_STOP(n)                                                                                   \
-    case n: {                                                                                               \
-        struct holdfast_can_thr##n##_cmd_t m;                                                               \
-        (void)holdfast_can_thr##n##_cmd_init(&m);                                                           \
-        m.counter = holdfast_can_thr##n##_cmd_counter_encode((float)(counter & 0x0Fu));                     \
-        m.enable = 0u;                                                                                      \
-        m.thrust_sp = holdfast_can_thr##n##_cmd_thrust_sp_encode(0.0f);                                     \
-        m.azimuth_sp = holdfast_can_thr##n##_cmd_azimuth_sp_encode(a);                          \
-        m.crc = 0u;                                                                                         \
-        (void)holdfast_can_thr##n##_cmd_pack(out, &m, 8u);                                                  \
-        m.crc = dp_node_crc8(HOLDFAST_CAN_THR##n##_CMD_FRAME_ID, out);                                      \
-        return holdfast_can_thr##n##_cmd_pack(out, &m, 8u) == 8 ? 0 : -1;                                   \
-    }
-        HOLDFASTD_STOP(1) HOLDFASTD_STOP(2) HOLDFASTD_STOP(3) HOLDFASTD_STOP(4)
-        HOLDFASTD_STOP(5) HOLDFASTD_STOP(6) HOLDFASTD_STOP(7) HOLDFASTD_STOP(8)
-#undef HOLDFASTD_STOP
-    default:
-        return -1;
-    }
-}
-
+/* dp_node_stop: the node replaces its CAN queue with one disabled, zero-thrust command per thruster (azimuth
+ * held, next alive counters); they are written straight to the bus. Bounded by the queue length. */
 static void send_stop(dp_sockcan_t *can, holdfastd_stats_t *st)
 {
-    unsigned i;
-    const unsigned n_thr = (unsigned)g_node.cfg.ctrl.alloc.n_thr;
-    for (i = 0u; (i < n_thr) && (i < 8u); ++i) {
-        dp_can_frame_t f;
-        const dp_node_thr_t *t = &g_node.thr[i];
-        f.id = HOLDFAST_CAN_THR1_CMD_FRAME_ID + i;
-        f.len = 8u;
-        if (pack_stop(i, t->cmd_counter, (float)t->alpha_cmd_rad, f.data) == 0 && dp_sockcan_write(can, &f) == 0) {
+    dp_can_frame_t frames[DP_NODE_CAN_TXQ_LEN];
+    size_t n;
+    size_t i;
+    if (dp_node_stop(&g_node) != DP_OK) {
+        return;
+    }
+    n = dp_node_tx_can(&g_node, frames, DP_NODE_CAN_TXQ_LEN);
+    for (i = 0u; i < n; ++i) {
+        if (dp_sockcan_write(can, &frames[i]) == 0) {
             ++st->n_stop_frames;
         }
     }

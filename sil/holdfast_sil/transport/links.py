@@ -33,7 +33,6 @@ out-of-range parameter writes on MAVLink.
 from __future__ import annotations
 
 import json
-import math
 import os
 import select
 import signal
@@ -721,7 +720,3 @@ def register() -> None:
     for kind in TRANSPORT_KINDS:
         linkmod.TRANSPORTS[kind] = (lambda k: lambda cfg, n, var, **kw: make_transport_link(k, cfg, n, var, **kw))(
             kind)
-
-
-def wrap_pi(a: float) -> float:
-    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
