@@ -102,6 +102,13 @@ class NodeCore:
         self.last_status = int(self.lib.dp_node_tick(self.node, t_us))
         return self.last_status
 
+    def stop(self) -> list[tuple[int, bytes]]:
+        """dp_node_stop: STANDBY and one disabled zero-thrust command per thruster; returns those frames."""
+        st = int(self.lib.dp_node_stop(self.node))
+        if st != 0:
+            raise RuntimeError(f"dp_node_stop failed: status {st}")
+        return self.tx_can()
+
     def tx_can(self) -> list[tuple[int, bytes]]:
         out: list[tuple[int, bytes]] = []
         while True:

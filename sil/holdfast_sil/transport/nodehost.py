@@ -26,7 +26,6 @@ import can
 from .can_bus import BUS_KINDS, drain, open_bus
 from .mavlink import UdpLink
 from .node import NodeCore
-from .thruster_drive import CMD_ID0, encode_frame, load_dbc
 
 
 def _addr(text: str) -> tuple[str, int]:
@@ -60,19 +59,6 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def stop_frames(node: NodeCore, db: Any) -> list[can.Message]:
-    """Disabled zero-thrust commands for every thruster, azimuth held, with the node's next alive counters."""
-    out = []
-    for i in range(node.n_thr):
-        t = node.node.thr[i]
-        alpha = max(-3.1416, min(3.1416, float(t.alpha_cmd_rad)))
-        msg = encode_frame(db, f"THR{i + 1}_CMD", {"COUNTER": int(t.cmd_counter) & 0x0F, "ENABLE": 0,
-                                                   "THRUST_SP": 0.0, "AZIMUTH_SP": round(alpha, 4)})
-        assert msg.arbitration_id == CMD_ID0 + i
-        out.append(msg)
-    return out
-
-
 def main(argv: list[str] | None = None) -> int:
     a = build_parser().parse_args(argv)
     params = {}
@@ -92,7 +78,6 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     t_start_us = time.monotonic_ns() // 1000
     node = NodeCore(None, t_start_us, a.variant, datum=a.datum, params=params)
-    db = load_dbc()
     bus = open_bus(a.can_kind, a.channel)
     mav = UdpLink(a.mav_bind, peers=a.mav_peer)
     period = node.dt_s
@@ -138,8 +123,8 @@ def main(argv: list[str] | None = None) -> int:
             if n_max and stats["ticks"] >= n_max:
                 break
     finally:
-        for msg in stop_frames(node, db):
-            bus.send(msg)
+        for fid, payload in node.stop():
+            bus.send(can.Message(arbitration_id=fid, data=payload, is_extended_id=False, dlc=len(payload)))
             stats["stop_frames"] += 1
         stats["node"] = node.counters()
         if a.stats:
