@@ -131,7 +131,9 @@ def test_b_holdfastd_holds_station_and_serves_the_gcs(daemon_run):
     assert seen["k1x"] == pytest.approx(0.055, rel=1e-6) and seen["k1x_echo"] == pytest.approx(0.06, rel=1e-6)
     assert seen["ack"] == mav2.MAV_RESULT_ACCEPTED
     assert d[settled].max() < 0.4 and d[fault].max() < 0.6
+    # "mode" is the mode the daemon was in when told to stop (AUTO); dp_node_stop then leaves it in STANDBY
     assert st["node"]["mode"] == 1 and st["node"]["n_param_set_rejected"] == 0
+    assert st["node"]["mode_after_stop"] == 0
     assert st["node"]["n_param_set_ok"] == 1  # the GCS's gain (step_setpoint=False: no set-up writes)
     # deadline accounting (not a speed requirement: TCG on a shared host may overrun): every period of the
     # daemon's life is either a tick or a counted missed deadline

@@ -66,6 +66,7 @@ typedef struct {
     uint32_t n_can_rx_err;
     uint32_t n_udp_rx_err;
     uint32_t n_stop_frames; /**< zero-thrust frames sent at shutdown */
+    int mode_at_stop;       /**< node mode when the stop came (dp_node_stop then sets STANDBY) */
 } holdfastd_stats_t;
 
 static dp_node_t g_node; /* static storage: about 20 KiB, the daemon's only large object */
@@ -254,6 +255,7 @@ static void send_stop(dp_sockcan_t *can, holdfastd_stats_t *st)
     dp_can_frame_t frames[DP_NODE_CAN_TXQ_LEN];
     size_t n;
     size_t i;
+    st->mode_at_stop = (int)g_node.mode;
     if (dp_node_stop(&g_node) != DP_OK) {
         return;
     }
@@ -292,13 +294,14 @@ static void write_stats(const char *path, const holdfastd_stats_t *st, const dp_
                "\"peers\": %u},\n",
             (unsigned)udp->n_rx_bytes, (unsigned)udp->n_rx_datagrams, (unsigned)udp->n_tx_bytes,
             (unsigned)udp->n_tx_err, udp->n_peers);
-    fprintf(f, "  \"node\": {\"mode\": %d, \"alarms\": %u, \"n_ticks\": %u, \"n_can_rx\": %u, "
+    fprintf(f, "  \"node\": {\"mode\": %d, \"mode_after_stop\": %d, \"alarms\": %u, \"n_ticks\": %u, "
+               "\"n_can_rx\": %u, "
                "\"n_can_ignored\": %u, \"n_can_txq_full\": %u, \"n_mav_rx_bytes\": %u, \"n_mav_rx_msgs\": %u, "
                "\"n_mav_crc\": %u, \"n_mav_parse_err\": %u, \"n_mav_unhandled\": %u, \"n_mav_bad_payload\": %u, "
                "\"n_mav_tx_full\": %u, \"n_nav_ok\": %u, \"n_nav_rejected\": %u, \"n_nav_stale_ticks\": %u, "
                "\"n_param_set_ok\": %u, \"n_param_set_rejected\": %u, \"n_cmd_ok\": %u, \"n_cmd_rejected\": %u, "
                "\"n_mode_changes\": %u, \"n_time_backwards\": %u, \"ctrl_n_steps\": %u},\n",
-            (int)n->mode, (unsigned)n->alarms, (unsigned)n->n_ticks, (unsigned)n->n_can_rx,
+            st->mode_at_stop, (int)n->mode, (unsigned)n->alarms, (unsigned)n->n_ticks, (unsigned)n->n_can_rx,
             (unsigned)n->n_can_ignored, (unsigned)n->n_can_txq_full, (unsigned)n->n_mav_rx_bytes,
             (unsigned)n->n_mav_rx_msgs, (unsigned)n->n_mav_crc, (unsigned)n->n_mav_parse_err,
             (unsigned)n->n_mav_unhandled, (unsigned)n->n_mav_bad_payload, (unsigned)n->n_mav_tx_full,
