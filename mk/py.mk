@@ -10,9 +10,10 @@ $(PY_EXT): $(PY_EXT_DEPS) | deps
 .PHONY: pybind test-py lint
 pybind: $(PY_EXT)
 
-PYTEST_ARGS ?=
+# PYTEST_ARGS replaces the default selection, e.g. PYTEST_ARGS="tests/python/test_alloc_qp.py -x"
+PYTEST_ARGS ?= tests/python
 test-py: $(PY_EXT)
-	$(PY) -m pytest -q tests/python $(PYTEST_ARGS)
+	$(PY) -m pytest -q $(PYTEST_ARGS)
 
 lint: | deps
 	$(PY) -m ruff check sil tools tests

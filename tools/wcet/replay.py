@@ -75,6 +75,10 @@ def parse(data: bytes, shift: int | None) -> Replay:
     version, n, kind, hz, c_empty, c_1k, c_2k, sz_ctrl, rpl_words, probe_words, n_ph, painted, _probe_iters, _ = hw
     if version != 1 or n_ph != len(PHASES):
         raise ReplayError(f"replay version {version} with {n_ph} phases: this reader expects 1 and {len(PHASES)}")
+    # the record layout below (kind, status, flags, iterations, outputs, step, stack, phases) must be the writer's
+    if rpl_words != 4 + 2 * n + 12 + 2 + n_ph or probe_words < 2 or (probe_words - 2) % 2:
+        raise ReplayError(f"replay header: {rpl_words} words per step and {probe_words} per probe for {n} thrusters;"
+                          f" this reader expects {4 + 2 * n + 12 + 2 + n_ph} and 2 + 2 x (probe iterations)")
     counter = qemu.make_counter(kind, hz, c_empty, c_1k, c_2k, shift)
     words = np.frombuffer(data, dtype="<u4", offset=64)
     rows: list[np.ndarray] = []
@@ -89,7 +93,9 @@ def parse(data: bytes, shift: int | None) -> Replay:
         pos += rpl_words
         if k == rec.KIND_PROBE:
             pw = words[pos:pos + probe_words]
-            n_done = int(pw[0])
+            n_done = int(pw[0]) if len(pw) else 0
+            if len(pw) != probe_words or 2 + 2 * n_done > probe_words:
+                raise ReplayError(f"probe record at word {pos}: {n_done} solves do not fit {probe_words} words")
             probe_n[len(rows) - 1] = int(pw[1])
             probes[len(rows) - 1] = [(int(pw[2 + 2 * i]), counter.count(int(pw[3 + 2 * i]))) for i in range(n_done)]
             pos += probe_words

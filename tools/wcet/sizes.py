@@ -100,7 +100,12 @@ def collect(cross_dir: Path) -> dict[str, Any]:
         objs = object_sizes(d / "libholdfast_core.a")
         if (d / "libholdfast_node.a").exists():
             objs.update({f"node:{k}": v for k, v in object_sizes(d / "libholdfast_node.a").items()})
-        image = map_sizes(d / "replay.map") if (d / "replay.map").exists() else {}
+        for need in (d / "replay.map", d / "port" / "dp_sizes.o"):
+            if not need.exists():  # a missing file would read as 0 bytes, under every budget
+                raise FileNotFoundError(f"{need} is missing: run make cross first")
+        image = map_sizes(d / "replay.map")
+        if not image:
+            raise ValueError(f"{d / 'replay.map'}: no input section found (has the map format changed?)")
         core_mods = {k: v for k, v in image.items() if not k.startswith("port:")}
         res[t] = {
             "objects": objs,
@@ -110,7 +115,7 @@ def collect(cross_dir: Path) -> dict[str, Any]:
             "core_flash_own_bytes": sum(v["flash"] for k, v in core_mods.items() if k not in LIBS.values()),
             "core_flash_lib_bytes": sum(v["flash"] for k, v in core_mods.items() if k in LIBS.values()),
             "core_static_ram_bytes": sum(v["ram"] for v in core_mods.values()),
-            "structs": struct_sizes(d / "port" / "dp_sizes.o") if (d / "port" / "dp_sizes.o").exists() else {},
+            "structs": struct_sizes(d / "port" / "dp_sizes.o"),
         }
     return res
 

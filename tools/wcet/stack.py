@@ -218,6 +218,9 @@ def main() -> int:
     limit = None
     if a.budget:
         limit = tomllib.loads(a.budget.read_text()).get("memory", {}).get("stack_bytes_max")
+        if limit is None:
+            print(f"stack: {a.budget} has no [memory] stack_bytes_max: nothing to check against")
+            return 1
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps({"root": res.root, "bytes": res.bytes, "path": res.path,

@@ -54,9 +54,6 @@ def symbols(path: Path) -> tuple[set[str], set[str]]:
     undef: set[str] = set()
     defined: set[str] = set()
     for line in out.splitlines():
-        parts = line.rsplit(None, 2)
-        if len(parts) == 2 and parts[1].startswith("U "):
-            continue
         toks = line.split()
         if len(toks) >= 2 and toks[-2] == "U":
             undef.add(toks[-1])

@@ -206,6 +206,9 @@ def node_costs(elf: Path, machine: str, shift: int) -> dict[str, Any]:
             cal[p[1]] = int(p[2])
         elif len(p) == 4 and p[0] == "NODE":
             vals.setdefault(p[1], []).append(int(p[3]))
+    if set(cal) != {"empty", "nop1000", "nop2000"} or not {"tick", "tx_can", "tx_mav"} <= set(vals):
+        raise qemu.QemuError(f"{elf}: node output lacks the CAL lines or the tick/tx_can/tx_mav measurements:\n"
+                             + text)
     ctr = qemu.make_counter(qemu.COUNTER_ICOUNT, 25_000_000, cal["empty"], cal["nop1000"], cal["nop2000"], shift)
     res: dict[str, Any] = {k: stats(np.array([ctr.count(x) for x in v])) for k, v in vals.items()}
     res["note"] = ("dp_node_tick without wire traffic (STANDBY: watchdogs, alarms, command/status frames, "
@@ -305,6 +308,9 @@ def markdown(rep: dict[str, Any]) -> str:
                 L.append(f"Bound by construction: {b['formula']} instructions "
                          f"(per-iteration max measured at {b['per_iteration_max_at']}, {b['iteration_samples']} "
                          f"iteration samples from {b['probes']} probes).")
+                L.append("")
+            else:
+                L.append(f"Bound by construction: none ({b.get('error')}).")
                 L.append("")
         if "estimate_us" in tr:
             e = tr["estimate_us"]
@@ -481,9 +487,10 @@ def main() -> int:
         if f"{t}_max_instructions" in bs:
             checks.append({"name": f"{t} worst measured step (instructions)", "value": tr["all"]["max"],
                            "budget": bs[f"{t}_max_instructions"], "goal": bs.get(f"{t}_goal_instructions")})
-        if f"{t}_bound_instructions" in bs and "step_bound" in tr["bound"]:
+        if f"{t}_bound_instructions" in bs:
+            # no bound (no usable allocator probes) is a failed check, not a skipped one
             checks.append({"name": f"{t} step bound by construction (instructions)",
-                           "value": tr["bound"]["step_bound"], "budget": bs[f"{t}_bound_instructions"],
+                           "value": tr["bound"].get("step_bound"), "budget": bs[f"{t}_bound_instructions"],
                            "goal": bs.get(f"{t}_goal_instructions")})
         for g, lim in budget.get("phase", {}).get(t, {}).items():
             checks.append({"name": f"{t} phase {g} max (instructions)", "value": tr["phases"][g]["max"],
@@ -503,7 +510,8 @@ def main() -> int:
         ch["ok"] = ch["value"] is not None and ch["value"] <= ch["budget"]
         if ch.get("goal") is not None:
             ch["goal_met"] = ch["value"] is not None and ch["value"] <= ch["goal"]
-    problems = [f"{ch['name']}: {ch['value']} > budget {ch['budget']}" for ch in checks if not ch["ok"]]
+    problems = [f"{ch['name']}: {ch['value']} > budget {ch['budget']}" if ch["value"] is not None
+                else f"{ch['name']}: no value (report.json says why)" for ch in checks if not ch["ok"]]
     if cf["failed_steps_all_targets"]:
         problems.append(f"conformance: {cf['failed_steps_all_targets']} steps outside tolerance "
                         f"({cf['per_case_failed']})")
