@@ -147,7 +147,8 @@ static void al_az_box(const dp_alloc_t *self, uint8_t i, dp_real_t *lb, dp_real_
  * Thrust box of thruster i in N for this step (eq. 44): [max(f_min, f0 - df_dn dt), min(f_max, f0 + df_up dt)].
  * Unavailable: [0, 0]. Inside a forbidden sector: upper end min(., f0) (thrust may only fall). If the rate window
  * misses [f_min, f_max] (f0 below f_min after a thruster returns from unavailable), the magnitude limit wins:
- * the box is the point f_min (D-ALLOC-3). Used for the QP box and for the final clamp, so both agree exactly.
+ * the box is the point f_min (D-ALLOC-3). Computed once per step in dp_alloc_build_qp and kept in qp.f_lo_N/f_hi_N,
+ * so the QP box and the final clamp use the very same limits.
  */
 static void al_thr_box_N(const dp_alloc_t *self, uint8_t i, int avail, int inside, dp_real_t *lo, dp_real_t *hi)
 {
@@ -941,6 +942,8 @@ dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_
             alb = s;
             aub = s;
         }
+        qp->f_lo_N[i] = flo;
+        qp->f_hi_N[i] = fhi;
         qp->lb[i] = flo / self->cfg.f_ref_N;
         qp->ub[i] = fhi / self->cfg.f_ref_N;
         qp->lb[ia] = alb;
@@ -1144,15 +1147,8 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
      */
     for (i = 0; i < nt; ++i) {
         const int av = al_avail(used, i);
-        dp_real_t flo;
-        dp_real_t fhi;
-        dp_real_t alb;
-        dp_real_t aub;
-        int exit_dir;
-        al_az_box(self, i, &alb, &aub, &exit_dir);
-        al_thr_box_N(self, i, av, exit_dir != 0, &flo, &fhi);
         z[nt + i] = al_sat_box(z[nt + i], self->qp.lb[nt + i], self->qp.ub[nt + i]);
-        f_cmd_N[i] = al_sat_box(z[i] * self->cfg.f_ref_N, flo, fhi);
+        f_cmd_N[i] = al_sat_box(z[i] * self->cfg.f_ref_N, self->qp.f_lo_N[i], self->qp.f_hi_N[i]);
         alpha_cmd_rad[i] = av ? al_alpha_cmd(self, i, z[nt + i]) : self->alpha_prev_rad[i];
     }
     /*

@@ -79,6 +79,8 @@ typedef struct {
     dp_real_t A[DP_DOF][DP_QP_N_MAX];         /**< linearised, scaled B: tau/tau_ref ~= A z */
     dp_real_t tau_s[DP_DOF];                  /**< scaled demand tau_c/tau_ref */
     dp_real_t c0;                             /**< constant term: full cost = 1/2 z^T H z + g^T z + c0 */
+    dp_real_t f_lo_N[DP_N_THR_MAX];           /**< this step's thrust box in N (lb, ub of z_f before scaling) */
+    dp_real_t f_hi_N[DP_N_THR_MAX];           /**< (kept so the final clamp uses the very same limits) */
 } dp_alloc_qp_t;
 
 /**

@@ -130,8 +130,8 @@ def run_target(elf: Path, machine: str, shift: int, recording: Path, timeout_s: 
         return parse((t / "out.hfrpl").read_bytes(), shift)
 
 
-def run_host(recording: rec.Recording) -> dict[str, Any]:
-    """The same records through the host float32 build (holdfast_sil._hf_core_f)."""
+def _host_controller(recording: rec.Recording) -> tuple[Any, Any, Any, Any, Any, Any]:
+    """The host float32 build with the recording's configuration: (ffi, lib, cfg, ctrl, cin, cout)."""
     from holdfast_sil.link import load_core
 
     core = load_core("float")
@@ -143,9 +143,12 @@ def run_host(recording: rec.Recording) -> dict[str, Any]:
         ffi.memmove(cfg, recording.cfg, len(recording.cfg))
     else:
         lib.dp_ctrl_default_cfg(cfg)
-    ctrl = ffi.new("dp_ctrl_t *")
-    cin = ffi.new("dp_ctrl_in_t *")
-    cout = ffi.new("dp_ctrl_out_t *")
+    return ffi, lib, cfg, ffi.new("dp_ctrl_t *"), ffi.new("dp_ctrl_in_t *"), ffi.new("dp_ctrl_out_t *")
+
+
+def run_host(recording: rec.Recording) -> dict[str, Any]:
+    """The same records through the host float32 build (holdfast_sil._hf_core_f)."""
+    ffi, lib, cfg, ctrl, cin, cout = _host_controller(recording)
     n = recording.n_thr
     res: dict[str, list[Any]] = {k: [] for k in ["status", "flags", "alloc_iter", *REAL_FIELDS]}
     initialised = False
@@ -190,19 +193,8 @@ def make_sync(recording: rec.Recording, path: Path) -> int:
 
     The host runs the recording free (its own trajectory); the target then steps from exactly those states, so
     each step is compared on its own. Returns the number of SYNC records."""
-    from holdfast_sil.link import load_core
-
-    core = load_core("float")
-    ffi, lib = core.ffi, core.lib
+    ffi, lib, cfg, ctrl, cin, cout = _host_controller(recording)
     hs = state.HostState(ffi)
-    cfg = ffi.new("dp_ctrl_cfg_t *")
-    if recording.cfg:
-        ffi.memmove(cfg, recording.cfg, len(recording.cfg))
-    else:
-        lib.dp_ctrl_default_cfg(cfg)
-    ctrl = ffi.new("dp_ctrl_t *")
-    cin = ffi.new("dp_ctrl_in_t *")
-    cout = ffi.new("dp_ctrl_out_t *")
     rows = recording.records.copy()
     states = []
     initialised = False
