@@ -34,7 +34,7 @@
  * joined the nav estimator: the double build (host reference only, never on a target) needs 8240 B; the target's
  * float state is held to its own budget (firmware/port/cortex-m/dp_sizes.c, tools/wcet/budget.toml).
  */
-DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 8448u, ctrl_state_fits_8k_256);
+DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 8704u, ctrl_state_fits_8k_512);
 
 /* ---------------------------------------------------------------------------------------------------------------- */
 
@@ -87,7 +87,7 @@ static dp_status_t check_obs_step(const dp_model_t *model, const dp_obs_cfg_t *o
 /*
  * Validation of everything but the model, whose M^-1 (computed by the caller from cfg->model) the observer's step
  * bound needs. Order of the first error: dt / alloc_enable, limits, (model), observer, observer step, law, ADS,
- * allocator.
+ * consequence analysis, allocator.
  */
 static dp_status_t check_modules(const dp_ctrl_cfg_t *cfg, const dp_model_t *model)
 {
@@ -103,6 +103,9 @@ static dp_status_t check_modules(const dp_ctrl_cfg_t *cfg, const dp_model_t *mod
     }
     if (st == DP_OK) {
         st = dp_ads_check_cfg(&cfg->ads);
+    }
+    if (st == DP_OK) {
+        st = dp_conseq_check_cfg(&cfg->conseq, cfg->dt_s);
     }
     if ((st == DP_OK) && (cfg->alloc_enable != 0)) {
         if (!rel_equal(cfg->alloc.dt_s, cfg->dt_s)) {
@@ -213,6 +216,9 @@ dp_status_t dp_ctrl_init(dp_ctrl_t *self, const dp_ctrl_cfg_t *cfg)
     if (st == DP_OK) {
         st = dp_ads_init(&self->ads, &cfg->ads, &self->model);
     }
+    if (st == DP_OK) {
+        st = dp_conseq_init(&self->conseq, &cfg->conseq, cfg->dt_s);
+    }
     if ((st == DP_OK) && (cfg->alloc_enable != 0)) {
         st = dp_alloc_init(&self->alloc, &cfg->alloc, NULL, NULL);
     }
@@ -290,6 +296,7 @@ dp_status_t dp_ctrl_retune(dp_ctrl_t *self, const dp_ctrl_cfg_t *cfg)
     (void)dp_obs_retune(&self->obs, &cfg->obs);
     (void)dp_law_retune(&self->law, &cfg->law);
     (void)dp_ads_retune(&self->ads, &cfg->ads);
+    (void)dp_conseq_retune(&self->conseq, &cfg->conseq);
     self->limits = cfg->limits;
     return DP_OK;
 }
@@ -378,6 +385,16 @@ static void nav_telemetry(const dp_nav_out_t *nav, dp_ctrl_out_t *out)
     out->nav_flags = nav->flags;
 }
 
+/** The consequence analysis's latched report (dp_conseq.h) into the step's output. */
+static void conseq_telemetry(const dp_conseq_out_t *c, dp_ctrl_out_t *out)
+{
+    out->conseq_util = c->util_worst;
+    out->conseq_util_lo = c->util_worst_lo;
+    out->conseq_util_now = c->util_now;
+    out->conseq_worst = c->worst;
+    out->conseq_alarm = c->alarm;
+}
+
 /** Safe command for a rejected input: hold the previous command; report the states as they stand. */
 static void safe_output(const dp_ctrl_t *self, dp_ctrl_out_t *out)
 {
@@ -388,6 +405,7 @@ static void safe_output(const dp_ctrl_t *self, dp_ctrl_out_t *out)
     dp_vcopy(out->chi, self->ads.chi);
     dp_vcopy(out->L_hat, self->obs.L_hat);
     out->flags = DP_CTRL_FLAG_REJECTED;
+    conseq_telemetry(&self->conseq.out, out);
     if (wave_filter(self)) {
         dp_nav_out_t nav;
         dp_nav_peek(&self->nav, &nav);
@@ -584,6 +602,15 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
     } else {
         dp_vcopy(out->eta_hat, in->eta);
         dp_vcopy(out->nu_hat, in->nu);
+    }
+
+    /* 8. consequence analysis (observes d_hat and the availability; the commands above are final) */
+    if (self->alloc_enable != 0) {
+        dp_conseq_out_t co;
+        dp_conseq_step(&self->conseq, &self->alloc.cfg, lin.d_hat, mask, &co);
+        conseq_telemetry(&co, out);
+    } else {
+        conseq_telemetry(&self->conseq.out, out);
     }
     DP_PHASE_MARK(DP_PHASE_END);
     return DP_OK;

@@ -17,13 +17,17 @@
  *   4. law tau_c (eqs. 25-34, 46 or 47) using chi;
  *   5. allocation (eqs. 42-44) -> f_cmd, alpha_cmd (skipped when allocation is off);
  *   6. state updates: observer xi, L_hat (eqs. 7, 16) with tau_T; ADS chi (eq. 29) with (tau_T, tau_c);
- *      law integrals (eq. 32 / 47).
+ *      law integrals (eq. 32 / 47);
+ *   7. consequence analysis (dp_conseq.h, alloc_enable = 1 and conseq.enable = 1): filter this step's d_hat and
+ *      run at most conseq.n_iter iterations of the single-failure utilisation; it reads and changes nothing the
+ *      commands depend on (the commands are those of steps 1-6 whatever it finds).
  *
  * Safe command on a rejected input: every thruster holds its previous command (thrust and azimuth), tau_c is
  * the previous tau_c; the state is untouched and a counter incremented. The node's watchdogs decide when holding
  * becomes stopping (a nav timeout), the core never guesses.
  *
- * Cost: bounded: constant work plus the allocator's max_iter iterations. No allocation, no recursion, no I/O.
+ * Cost: bounded: constant work plus the allocator's max_iter iterations plus conseq.n_iter iterations. No
+ * allocation, no recursion, no I/O.
  */
 #ifndef DP_CTRL_H
 #define DP_CTRL_H
@@ -35,6 +39,7 @@
 #include "dp_ads.h"
 #include "dp_alloc.h"
 #include "dp_nav.h"
+#include "dp_conseq.h"
 
 /** Input ranges: finite values outside these are rejected with DP_ERR_RANGE. */
 typedef struct {
@@ -56,6 +61,8 @@ typedef struct {
     dp_alloc_cfg_t alloc;    /**< alloc.dt_s must equal dt_s */
     dp_ctrl_limits_t limits;
     dp_nav_cfg_t nav;        /**< navigation estimator; nav.mode = DP_NAV_MODE_MEASURED (0) is the paper */
+    dp_conseq_cfg_t conseq;  /**< online consequence analysis (dp_conseq.h; observes only; runs when
+                                  alloc_enable = 1 and conseq.enable = 1) */
 } dp_ctrl_cfg_t;
 
 /** Inputs of one step. */
@@ -109,6 +116,14 @@ typedef struct {
     dp_real_t nav_pos_age_s; /**< time since the last accepted position sample, s (0 in MEASURED mode) */
     dp_real_t nav_hdg_age_s; /**< time since the last accepted heading sample, s (0 in MEASURED mode) */
     uint32_t nav_flags;  /**< DP_NAV_FLAG_* (0 in MEASURED mode) */
+    dp_real_t conseq_util;    /**< consequence analysis (dp_conseq.h), latched at its last sweep: utilisation the
+                                   thrusters left after the worst single failure need for the filtered load plus
+                                   margin (upper bound; 0 when off) */
+    dp_real_t conseq_util_lo; /**< certified lower bound of the same */
+    dp_real_t conseq_util_now; /**< utilisation of the present thruster set (no further failure) */
+    uint8_t conseq_worst;     /**< thruster whose failure is worst, DP_CONSEQ_NONE (0xFF) if none/off */
+    uint8_t conseq_alarm;     /**< 1: conseq_util > conseq.util_on (clears below util_off); not in flags, so the
+                                   paper's recorded flags stay as they were */
 } dp_ctrl_out_t;
 
 /** Controller state. Caller allocates (static); sized at compile time. */
@@ -135,6 +150,7 @@ typedef struct {
     uint32_t n_upd_rejected;  /**< steps where a module refused its state update (DP_CTRL_FLAG_UPD_REJECTED) */
     dp_nav_t nav;             /**< navigation estimator (WAVE_FILTER mode; zeroed in MEASURED mode) */
     uint32_t n_nav_wait;      /**< steps refused because the estimator was not initialised (DP_ERR_STATE) */
+    dp_conseq_t conseq;       /**< online consequence analysis (observes d_hat and the availability only) */
 } dp_ctrl_t;
 
 /**
@@ -183,6 +199,8 @@ dp_status_t dp_ctrl_init(dp_ctrl_t *self, const dp_ctrl_cfg_t *cfg);
  *                                                 |      |    signed for f_min < 0: reverse thrust rises)
  *   thr[i].df_up_N_s, df_dn_N_s, dalpha_max_rad_s | hot  | -
  *   limits                                        | hot  | -
+ *   conseq (every field)                          | hot  | enable 0 -> 1 restarts it; n_iter, iter_case: the
+ *                                                 |      |    current case restarts
  *
  * With alloc_enable = 0, cfg->alloc is ignored, as in dp_ctrl_init. Cost: as dp_ctrl_check_cfg plus one 3x3
  * pseudo-inverse (dp_math) when the allocator is enabled.

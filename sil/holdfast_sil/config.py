@@ -31,9 +31,10 @@ ENUMS: dict[str, tuple[str, tuple[str, ...]]] = {
     "alloc.thr.kind": ("DP_THR_", ("AZIMUTH", "AZIMUTH_REV", "TUNNEL")),  # D-ALLOC-10
 }
 #: tables a configuration may leave out (the firmware default then applies): the estimator, MEASURED by default
-OPTIONAL = {"nav"}
+OPTIONAL = {"nav", "conseq"}
 #: integer (non-real) fields
-INTS = {"alloc_enable", "ads.enable", "alloc.n_thr", "alloc.max_iter", "alloc.thr.n_sectors", "nav.reacq_n"}
+INTS = {"alloc_enable", "ads.enable", "alloc.n_thr", "alloc.max_iter", "alloc.thr.n_sectors", "nav.reacq_n",
+        "conseq.enable", "conseq.n_iter", "conseq.iter_case"}
 
 
 class ConfigError(ValueError):
