@@ -15,7 +15,11 @@
 /** Early stop of a case: up - lo <= DP_CONSEQ_GAP up. */
 #define DP_CONSEQ_GAP DP_R(1.0e-3)
 /** IRLS weight floor relative to the largest |B_i^T lambda| (keeps A finite, Weiszfeld's singular point). */
-#define DP_CONSEQ_C_FLOOR DP_R(1.0e-6)
+#if DP_REAL_DOUBLE
+#define DP_CONSEQ_C_FLOOR 1.0e-6
+#else
+#define DP_CONSEQ_C_FLOOR 1.0e-4f
+#endif
 /** A is treated as singular when det(A) <= this x A00 A11 A22 (Hadamard: det <= the diagonal product). */
 #if DP_REAL_DOUBLE
 #define DP_CONSEQ_DET_REL 1.0e-9
@@ -172,8 +176,9 @@ static int solve3_sym(const dp_real_t a[6], const dp_vec3_t tau, dp_vec3_t lam)
 
 /*
  * One IRLS iteration of (C-2) on the scaled load tau (|tau| > 0) over the set mask, weights c (updated):
- *   A = sum_i (r_i / c_i) B_i B_i^T,  lambda = A^-1 tau,  g_i = B_i^T lambda,
+ *   A = sum_i (r_i / |c_i|) B_i B_i^T,  lambda = A^-1 tau,  g_i = B_i^T lambda,
  *   up = max_i |g_i| / c_i   (f_i = (r_i / c_i) g_i produces tau; |f_i| / r_i = |g_i| / c_i),
+ *   (a tunnel: c_i signed, r_i its forward or astern reach by the sign of c_i; |f_i| over the reach of f_i's side)
  *   lo = lambda.tau / sum_i h_i(lambda),  h_i = r_i |g_i| (tunnel: r_pos or r_neg by the sign of g_i),
  *   c_i <- max(|g_i|, C_FLOOR max_j |g_j|).
  * Returns 0 when A is singular (the set cannot produce a general load: up = UTIL_MAX). Cost: n (12 multiply-adds +
@@ -198,8 +203,8 @@ static int irls_iter(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t 
         }
         thr_geo(acfg, i, &geo);
         if (geo.tunnel) {
-            /* w b b^T; the majoriser's reach is the side the last iterate used (c_i keeps no sign: forward) */
-            const dp_real_t w = geo.r_pos / c[i];
+            /* w b b^T; the majoriser's reach is the side the last iterate used (c_i carries its sign) */
+            const dp_real_t w = (c[i] >= DP_R(0.0)) ? (geo.r_pos / c[i]) : (geo.r_neg / -c[i]);
             a[0] += w * geo.b[0] * geo.b[0];
             a[1] += w * geo.b[0] * geo.b[1];
             a[2] += w * geo.b[0] * geo.b[2];
@@ -228,16 +233,18 @@ static int irls_iter(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t 
         thr_geo(acfg, i, &geo);
         if (geo.tunnel) {
             const dp_real_t s = geo.b[0] * lam[0] + geo.b[1] * lam[1] + geo.b[2] * lam[2];
+            const dp_real_t w = (c[i] >= DP_R(0.0)) ? (geo.r_pos / c[i]) : (geo.r_neg / -c[i]);
             gi = DP_FABS(s);
-            /* f_i = (r_pos / c_i) s: its own limit is f_max ahead, -f_min astern */
+            /* f_i = w s: its own limit is f_max ahead, -f_min astern */
             r = (s >= DP_R(0.0)) ? geo.r_pos : geo.r_neg;
             if (r > DP_R(0.0)) {
-                const dp_real_t ui = geo.r_pos * gi / (c[i] * r);
+                const dp_real_t ui = w * gi / r;
                 u_max = (ui > u_max) ? ui : u_max;
-            } else if (gi > DP_R(0.0)) {
+            } else if ((w > DP_R(0.0)) && (gi > DP_R(0.0))) {
                 u_max = DP_CONSEQ_UTIL_MAX; /* thrust on a side it has none of */
             }
             h_sum += r * gi;
+            gi = (s >= DP_R(0.0)) ? gi : -gi; /* signed: the side for the next weight */
         } else {
             /* g_i = B_i^T lambda = (l0 - Y l2, l1 + X l2) */
             const dp_real_t gx = lam[0] - geo.Y * lam[2];
@@ -250,7 +257,7 @@ static int irls_iter(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t 
             h_sum += geo.r_pos * gi;
         }
         g[i] = gi;
-        g_max = (gi > g_max) ? gi : g_max;
+        g_max = (DP_FABS(gi) > g_max) ? DP_FABS(gi) : g_max;
     }
     if (!(g_max > DP_R(0.0)) || !(h_sum > DP_R(0.0))) {
         return 0;
@@ -263,8 +270,11 @@ static int irls_iter(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t 
     }
     for (i = 0u; i < n; ++i) {
         if (((mask >> i) & 1u) != 0u) {
+            /* c_i = |g_i| floored; a tunnel's keeps the sign of b.lambda (its side) */
             const dp_real_t fl = DP_CONSEQ_C_FLOOR * g_max;
-            c[i] = (g[i] > fl) ? g[i] : fl;
+            const dp_real_t m = DP_FABS(g[i]);
+            const dp_real_t ci = (m > fl) ? m : fl;
+            c[i] = (g[i] < DP_R(0.0)) ? -ci : ci;
         }
     }
     return 1;
@@ -301,6 +311,19 @@ static int case_start(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t
     return (mask & ((acfg->n_thr >= 32u) ? 0xFFFFFFFFu : ((1u << acfg->n_thr) - 1u))) == 0u;
 }
 
+/*
+ * A singular A: at the first iteration (uniform weights, no bound yet) the set cannot produce a general load,
+ * u = UTIL_MAX; later, the weights of thrusters the optimum leaves idle have grown to the floor's inverse and the
+ * bracket found so far stands (each bound is valid on its own).
+ */
+static void singular_end(dp_real_t *up, dp_real_t *lo)
+{
+    if (!(*up < DP_CONSEQ_UTIL_MAX)) {
+        *up = DP_CONSEQ_UTIL_MAX;
+        *lo = DP_R(0.0);
+    }
+}
+
 /* up - lo <= GAP up (or decided). */
 static int case_converged(dp_real_t up, dp_real_t lo)
 {
@@ -327,8 +350,7 @@ dp_status_t dp_conseq_util(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_v
     }
     for (it = 0u; it < n_iter; ++it) {
         if (!irls_iter(acfg, mask, tau_s, c, up, lo)) {
-            *up = DP_CONSEQ_UTIL_MAX;
-            *lo = DP_R(0.0);
+            singular_end(up, lo);
             return DP_OK;
         }
         if (case_converged(*up, *lo)) {
@@ -421,8 +443,7 @@ void dp_conseq_step(dp_conseq_t *self, const dp_alloc_cfg_t *acfg, const dp_vec3
         --budget;
         self->it = (uint16_t)(self->it + 1u);
         if (!irls_iter(acfg, mask, self->tau_s, self->c, &self->up, &self->lo)) {
-            self->up = DP_CONSEQ_UTIL_MAX;
-            self->lo = DP_R(0.0);
+            singular_end(&self->up, &self->lo);
             case_end(self, n);
         } else if (case_converged(self->up, self->lo) || (self->it >= self->cfg.iter_case)) {
             case_end(self, n);

@@ -74,7 +74,7 @@ typedef struct {
     dp_conseq_cfg_t cfg;
     dp_real_t dt_s;
     dp_vec3_t d_f;                        /**< filtered d_hat, N, N, N m */
-    dp_real_t c[DP_N_THR_MAX];            /**< current case: IRLS weights |B_i^T lambda| */
+    dp_real_t c[DP_N_THR_MAX];            /**< current case: IRLS weights |B_i^T lambda| (tunnel: signed) */
     dp_vec3_t tau_s;                      /**< current case: scaled load (tau / f_ref, moment / (f_ref l_ref)) */
     dp_real_t up;                         /**< current case: best upper bound so far */
     dp_real_t lo;                         /**< current case: best lower bound so far */
