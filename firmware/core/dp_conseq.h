@@ -53,7 +53,7 @@
 typedef struct {
     int enable;          /**< 1: run the analysis (needs the allocator's thrusters, alloc_enable = 1); 0: off */
     dp_real_t tau_f_s;   /**< time constant of the d_hat low-pass, s, in [dt_s, 1e4] (default 60) */
-    dp_real_t margin;    /**< load margin m: tau_req = -(1 + m) d_f, in [0, 10] (default 0.1) */
+    dp_real_t margin;    /**< load margin m: tau_req = -(1 + m) d_f, in [0, 10] (default 2.0: docs/capability.md) */
     dp_real_t util_on;   /**< alarm when the worst failure's utilisation exceeds this, in (0, 10] (default 1.0) */
     dp_real_t util_off;  /**< alarm clears below this, in [0, util_on] (default 0.9) */
     uint16_t n_iter;     /**< iterations per control period, 1..DP_CONSEQ_ITER_MAX (default 4) */

@@ -56,11 +56,32 @@ class SeaState:
     omega_max: float = 3.0
     f_wind_min_hz: float = 5.0e-4
     f_wind_max_hz: float = 0.5
+    #: growing weather (holdfast, for the consequence analysis; docs/capability.md): the intensity w(t) goes
+    #: linearly from ramp_from at ramp_t0_s to ramp_to at ramp_t1_s (constant outside); wind speed, current speed
+    #: and wave height scale with w, so every load scales with w^2 (the gust and wave spectra keep their shape).
+    #: ramp_from = ramp_to = 1: no ramp (the paper's scenarios).
+    ramp_t0_s: float = 0.0
+    ramp_t1_s: float = 0.0
+    ramp_from: float = 1.0
+    ramp_to: float = 1.0
     extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ramped(self) -> bool:
+        return not (self.ramp_from == 1.0 and self.ramp_to == 1.0)
+
+    def intensity(self, t: np.ndarray) -> np.ndarray:
+        """w(t) of the ramp (1 without one)."""
+        if not self.ramped:
+            return np.ones_like(np.asarray(t, dtype=float))
+        span = max(self.ramp_t1_s - self.ramp_t0_s, 1e-9)
+        x = np.clip((np.asarray(t, dtype=float) - self.ramp_t0_s) / span, 0.0, 1.0)
+        return self.ramp_from + (self.ramp_to - self.ramp_from) * x
 
     def __post_init__(self) -> None:
         for name in ("Hs_m", "T01_s", "wind_kn", "current_kn", "wind_from_deg", "wave_from_deg", "current_from_deg",
-                     "kappa", "omega_min", "omega_max", "f_wind_min_hz", "f_wind_max_hz"):
+                     "kappa", "omega_min", "omega_max", "f_wind_min_hz", "f_wind_max_hz", "ramp_t0_s", "ramp_t1_s",
+                     "ramp_from", "ramp_to"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"sea.{name} = {v!r}: expected a finite number")
@@ -75,6 +96,8 @@ class SeaState:
         if not (self.T01_s > 0.0 and 0.0 < self.omega_min < self.omega_max
                 and 0.0 < self.f_wind_min_hz < self.f_wind_max_hz):
             raise ValueError("sea: T01_s > 0, 0 < omega_min < omega_max and 0 < f_wind_min_hz < f_wind_max_hz needed")
+        if not (0.0 <= self.ramp_t0_s <= self.ramp_t1_s and self.ramp_from >= 0.0 and self.ramp_to >= 0.0):
+            raise ValueError("sea: 0 <= ramp_t0_s <= ramp_t1_s and ramp_from, ramp_to >= 0 needed")
 
     @property
     def enabled(self) -> bool:
@@ -179,6 +202,7 @@ class Environment:
                 self._wf = sea.wind_from_deg
                 self._cf = sea.current_from_deg
                 self._af = sea.wave_from_deg
+                self._setup_ramp()
                 return
         rng = np.random.default_rng(self.seed)
         n = int(math.ceil(duration_s / dt_grid)) + 8
@@ -254,6 +278,24 @@ class Environment:
             _PRECOMPUTED[key] = {k: v for k, v in self.__dict__.items() if k not in ("sea", "_wf", "_cf", "_af")}
             while len(_PRECOMPUTED) > _PRECOMPUTED_MAX:
                 del _PRECOMPUTED[next(iter(_PRECOMPUTED))]
+        self._setup_ramp()
+
+    def _setup_ramp(self) -> None:
+        """Growing weather: load() scaled by w(t)^2 on the grid (only when the sea has a ramp; the paper's runs
+        keep the unscaled method, so their loads are the very same numbers)."""
+        if not self.sea.ramped:
+            return
+        g2 = self.sea.intensity(np.arange(self._n) * self.dt_grid) ** 2
+        self._ramp_g2 = g2.tolist()
+        base = Environment.load.__get__(self)
+
+        def load_ramped(t: float, psi: float, u: float = 0.0, v: float = 0.0, r: float = 0.0) -> tuple[
+                float, float, float]:
+            g = self._ramp_g2[int(t * self._inv_dt + 0.5)]
+            x, y, n = base(t, psi, u, v, r)
+            return (g * x, g * y, g * n)
+
+        self.load = load_ramped  # type: ignore[method-assign]
 
     # ---------------------------------------------------------------------------------------------------------
     def mean_wave_drift(self) -> np.ndarray:
