@@ -152,9 +152,13 @@ typedef enum {
                                                   acts): its samples are rejected */
 #define DP_NODE_ALARM_NAV_DR       (1u << 12)/**< nav samples are being rejected: dead reckoning on the model
                                                   (up to mon.dr_max_s, then nav stale -> hold -> STANDBY) */
+#define DP_NODE_ALARM_CONSEQ       (1u << 13)/**< consequence analysis (dp_conseq.h): after the worst single thruster
+                                                  failure the others could not hold the filtered load plus margin
+                                                  (the core's util_on / util_off hysteresis); the STATUSTEXT names
+                                                  the thruster and the utilisation */
 /* Bits 8+ are not in the CAN status frame's 8-bit ALARMS signal: MAVLink (STATUSTEXT, HEARTBEAT / SYS_STATUS,
  * the node's counters) carries them. */
-#define DP_NODE_ALARM_COUNT        13
+#define DP_NODE_ALARM_COUNT        14
 
 /** Why a thruster is unavailable (dp_node_thr_t.reason), first cause found. */
 typedef enum {

@@ -557,7 +557,7 @@ static void go_standby(dp_node_t *self)
         dp_vzero(self->sp_rate);
         self->t_no_thr_us = 0u;
         self->t_rej_start_us = 0u;
-        self->alarms &= ~DP_NODE_ALARM_SATURATED; /* no allocation runs in STANDBY */
+        self->alarms &= ~(DP_NODE_ALARM_SATURATED | DP_NODE_ALARM_CONSEQ); /* no allocation runs in STANDBY */
         self->t_sat_change_us = 0u;
     }
 }
@@ -766,6 +766,12 @@ static dp_status_t run_auto(dp_node_t *self, uint64_t t_us)
         self->t_rej_start_us = 0u;
     }
     saturation_alarm(self, (self->out.flags & DP_CTRL_FLAG_SATURATED) ? 1u : 0u, t_us);
+    /* consequence analysis: the core's own hysteresis (util_on / util_off over whole sweeps) */
+    if (self->out.conseq_alarm != 0u) {
+        self->alarms |= DP_NODE_ALARM_CONSEQ;
+    } else {
+        self->alarms &= ~DP_NODE_ALARM_CONSEQ;
+    }
     return st;
 }
 

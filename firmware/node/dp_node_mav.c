@@ -508,7 +508,7 @@ static const char *const k_alarm_text[DP_NODE_ALARM_COUNT] = {
     "nav stale: holding thrust", "nav timeout: standby", "nav input rejected", "thruster lost",
     "no thruster available", "control input rejected", "thrust saturated", "unsigned write refused",
     "parameter store fault", "thruster monitor: fault latched", "nav jump rejected", "nav frozen",
-    "nav dead reckoning",
+    "nav dead reckoning", "consequence: a single failure would not hold",
 };
 /* severity by meaning (docs/gcs.md): CRITICAL = DP has stopped or cannot hold (nav timeout -> standby, no
  * thruster); ERROR = DP holds on a degraded basis (control input refused: safe command held); WARNING = degraded
@@ -518,7 +518,7 @@ static const dp_node_severity_t k_alarm_sev[DP_NODE_ALARM_COUNT] = {
     DP_NODE_SEV_WARNING, DP_NODE_SEV_CRITICAL, DP_NODE_SEV_WARNING, DP_NODE_SEV_WARNING,
     DP_NODE_SEV_CRITICAL, DP_NODE_SEV_ERROR, DP_NODE_SEV_WARNING, DP_NODE_SEV_WARNING,
     DP_NODE_SEV_CRITICAL, DP_NODE_SEV_ERROR, DP_NODE_SEV_WARNING, DP_NODE_SEV_ERROR,
-    DP_NODE_SEV_WARNING,
+    DP_NODE_SEV_WARNING, DP_NODE_SEV_WARNING,
 };
 static const char *const k_reason_text[] = {"ok", "never seen", "timeout", "fault", "local control",
                                             "not ready", "recovering", "monitor"};
@@ -529,6 +529,33 @@ static void put_str(char *dst, size_t cap, size_t *n, const char *s)
         dst[(*n)++] = *s++;
     }
     dst[*n] = '\0';
+}
+
+/* Unsigned decimal (at most 5 digits: the values here are capped). */
+static void put_uint(char *dst, size_t cap, size_t *n, unsigned v)
+{
+    char d[6];
+    unsigned k = 0u;
+    do {
+        d[k++] = (char)('0' + (v % 10u));
+        v /= 10u;
+    } while ((v != 0u) && (k < sizeof(d)));
+    while (k > 0u && *n + 1u < cap) {
+        dst[(*n)++] = d[--k];
+    }
+    dst[*n] = '\0';
+}
+
+/* "consequence: loss of THR<k> -> <u> %": the worst single failure and its utilisation (dp_ctrl_out_t). */
+static void conseq_text(const dp_node_t *self, char *text, size_t cap)
+{
+    size_t n = 0u;
+    const dp_real_t u = self->out.conseq_util * DP_R(100.0) + DP_R(0.5);
+    put_str(text, cap, &n, "consequence: loss of THR");
+    put_uint(text, cap, &n, (self->out.conseq_worst == DP_CONSEQ_NONE) ? 0u : (unsigned)self->out.conseq_worst + 1u);
+    put_str(text, cap, &n, " -> ");
+    put_uint(text, cap, &n, (u >= DP_R(99999.0)) ? 99999u : (unsigned)u);
+    put_str(text, cap, &n, " %");
 }
 
 /* Mode changes since the last announcement (the core changes modes; it never announces them). */
@@ -574,7 +601,12 @@ static void announce_alarms(dp_node_t *self)
                 pending |= bit; /* announced when its interval ends, if it still holds */
                 continue;
             }
-            dp_node_mav_statustext(self, k_alarm_sev[b], k_alarm_text[b]);
+            if (bit == DP_NODE_ALARM_CONSEQ) {
+                conseq_text(self, text, sizeof(text));
+                dp_node_mav_statustext(self, k_alarm_sev[b], text);
+            } else {
+                dp_node_mav_statustext(self, k_alarm_sev[b], k_alarm_text[b]);
+            }
             self->t_alarm_text_us[b] = (self->t_last_us == 0u) ? 1u : self->t_last_us;
         } else {
             size_t n = 0u;
