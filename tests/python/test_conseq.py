@@ -216,3 +216,25 @@ def test_sil_calm_no_alarm() -> None:
     assert np.all(res.out["conseq_alarm"] == 0)
     assert np.all(res.out["conseq_worst"][-100:] != 0xFF)
     assert float(res.out["conseq_util"][-1]) < 0.5
+
+
+def test_sil_growing_weather_alarm_before_loss() -> None:
+    """scenarios/conseq-growing (cut at 950 s): the alarm rises, naming T4, while the intact vessel still holds
+    within 2 m; conseq-growing-fail-early (cut at 800 s): T4 failed before any alarm, the vessel holds."""
+    scn = scenario.load_scenario("conseq-growing", {"duration_s": 950.0})
+    res = sim.run(scn)
+    e = res.error()
+    rad = np.hypot(e[:, 0], e[:, 1])
+    on = np.nonzero(res.out["conseq_alarm"] > 0)[0]
+    assert len(on) > 0, "no consequence alarm in growing weather"
+    k = int(on[0])
+    assert 600.0 < res.t[k] < 950.0
+    assert int(res.out["conseq_worst"][k]) == 3
+    assert rad[:k + 1].max() < 2.0
+    scn = scenario.load_scenario("conseq-growing-fail-early", {"duration_s": 800.0})
+    res = sim.run(scn)
+    e = res.error()
+    rad = np.hypot(e[:, 0], e[:, 1])
+    before = res.t < 650.0
+    assert np.all(res.out["conseq_alarm"][before] == 0)
+    assert rad.max() < 5.0
