@@ -208,6 +208,15 @@ static const pdef_t k_params[] = {
     PR("LIM_POS_ERR", ctrl.limits.pos_err_max_m, 0.0f, 1e5f, 0u),
     PR("LIM_SPEED", ctrl.limits.speed_max_m_s, 0.0f, 100.0f, 0u),
     PR("LIM_YAWRATE", ctrl.limits.yaw_rate_max_rad_s, 0.0f, 10.0f, 0u),
+    /* online consequence analysis (dp_conseq.h): all hot; dp_conseq_check_cfg checks tau >= dt, off <= on,
+     * n_iter <= iter_case */
+    P("CSQ_ENABLE", PT_INT, 0u, ctrl.conseq.enable, 0.0f, 1.0f),
+    PR("CSQ_TAU", ctrl.conseq.tau_f_s, 0.0f, 1e4f, 0u),
+    PR("CSQ_MARGIN", ctrl.conseq.margin, 0.0f, 10.0f, 0u),
+    PR("CSQ_UTIL_ON", ctrl.conseq.util_on, 0.0f, 10.0f, 0u),
+    PR("CSQ_UTIL_OFF", ctrl.conseq.util_off, 0.0f, 10.0f, 0u),
+    P("CSQ_NITER", PT_U16, 0u, ctrl.conseq.n_iter, 1.0f, 64.0f),
+    P("CSQ_ITCASE", PT_U16, 0u, ctrl.conseq.iter_case, 1.0f, 64.0f),
 };
 
 #define N_PARAMS (sizeof(k_params) / sizeof(k_params[0]))
