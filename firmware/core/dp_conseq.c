@@ -102,7 +102,18 @@ dp_status_t dp_conseq_retune(dp_conseq_t *self, const dp_conseq_cfg_t *cfg)
         return st;
     }
     if ((self->cfg.enable == 0) && (cfg->enable != 0)) {
-        return dp_conseq_init(self, cfg, self->dt_s);
+        /* restart, keeping the derived thruster geometry */
+        dp_conseq_geo_t geo[DP_N_THR_MAX];
+        const uint8_t n = self->n_thr;
+        const dp_real_t f_ref = self->f_ref_N;
+        const dp_real_t l_ref = self->l_ref_m;
+        memcpy(geo, self->geo, sizeof(geo));
+        (void)dp_conseq_init(self, cfg, self->dt_s);
+        memcpy(self->geo, geo, sizeof(geo));
+        self->n_thr = n;
+        self->f_ref_N = f_ref;
+        self->l_ref_m = l_ref;
+        return DP_OK;
     }
     if ((cfg->n_iter != self->cfg.n_iter) || (cfg->iter_case != self->cfg.iter_case)) {
         self->it = 0u; /* restart the current case with the new budget */
@@ -117,39 +128,52 @@ dp_status_t dp_conseq_retune(dp_conseq_t *self, const dp_conseq_cfg_t *cfg)
 /* ---------------------------------------------------------------------------------------------------------------- */
 /* The utilisation of one thruster set: (C-1) by the IRLS of (C-2)                                                  */
 
-/** Scaled geometry and reach of one thruster: B_i in units of (f_ref, f_ref, f_ref l_ref). */
-typedef struct {
-    dp_real_t X;      /**< x / l_ref */
-    dp_real_t Y;      /**< y / l_ref */
-    dp_real_t b[3];   /**< tunnel: direction column */
-    dp_real_t r_pos;  /**< reach / f_ref: azimuth disk radius; tunnel forward limit */
-    dp_real_t r_neg;  /**< tunnel astern limit / f_ref (azimuth: = r_pos) */
-    int tunnel;
-} thr_geo_t;
-
-static void thr_geo(const dp_alloc_cfg_t *acfg, unsigned i, thr_geo_t *g)
+/* Scaled geometry and reach of thruster i (dp_conseq_geo_t): one division, and a tunnel's one sin and cos. */
+static void thr_geo(const dp_alloc_cfg_t *acfg, unsigned i, dp_conseq_geo_t *g)
 {
     const dp_thruster_cfg_t *t = &acfg->thr[i];
     const dp_real_t inv_f = DP_R(1.0) / acfg->f_ref_N;
-    g->X = t->x_m / acfg->l_ref_m;
-    g->Y = t->y_m / acfg->l_ref_m;
-    g->tunnel = (t->kind == (uint8_t)DP_THR_TUNNEL);
-    if (g->tunnel) {
+    const dp_real_t X = t->x_m / acfg->l_ref_m;
+    const dp_real_t Y = t->y_m / acfg->l_ref_m;
+    g->tunnel = (t->kind == (uint8_t)DP_THR_TUNNEL) ? 1u : 0u;
+    if (g->tunnel != 0u) {
         const dp_real_t ca = DP_COS(t->alpha_fixed_rad);
         const dp_real_t sa = DP_SIN(t->alpha_fixed_rad);
-        g->b[0] = ca;
-        g->b[1] = sa;
-        g->b[2] = g->X * sa - g->Y * ca;
+        g->p[0] = ca;
+        g->p[1] = sa;
+        g->p[2] = X * sa - Y * ca;
         g->r_pos = t->f_max_N * inv_f;
         g->r_neg = -t->f_min_N * inv_f;
     } else {
         /* AZIMUTH_REV: thrust astern at -f_min covers the disk of that radius too */
         const dp_real_t r = ((t->kind == (uint8_t)DP_THR_AZIMUTH_REV) && (-t->f_min_N > t->f_max_N)) ? -t->f_min_N
                                                                                                      : t->f_max_N;
-        g->b[0] = g->b[1] = g->b[2] = DP_R(0.0);
+        g->p[0] = X;
+        g->p[1] = Y;
+        g->p[2] = DP_R(0.0);
         g->r_pos = r * inv_f;
         g->r_neg = g->r_pos;
     }
+}
+
+static void geo_all(const dp_alloc_cfg_t *acfg, dp_conseq_geo_t *geo)
+{
+    unsigned i;
+    for (i = 0u; (i < acfg->n_thr) && (i < (unsigned)DP_N_THR_MAX); ++i) {
+        thr_geo(acfg, i, &geo[i]);
+    }
+}
+
+void dp_conseq_set_thrusters(dp_conseq_t *self, const dp_alloc_cfg_t *acfg)
+{
+    if ((self == NULL) || (acfg == NULL) || (acfg->n_thr < 1u) || (acfg->n_thr > (uint8_t)DP_N_THR_MAX) ||
+        !(acfg->f_ref_N > DP_R(0.0)) || !(acfg->l_ref_m > DP_R(0.0))) {
+        return;
+    }
+    geo_all(acfg, self->geo);
+    self->n_thr = acfg->n_thr;
+    self->l_ref_m = acfg->l_ref_m;
+    self->f_ref_N = acfg->f_ref_N;
 }
 
 /* lambda = A^-1 tau for symmetric A by cofactors; 0 if A is (numerically) singular. */
@@ -184,8 +208,8 @@ static int solve3_sym(const dp_real_t a[6], const dp_vec3_t tau, dp_vec3_t lam)
  * Returns 0 when A is singular (the set cannot produce a general load: up = UTIL_MAX). Cost: n (12 multiply-adds +
  * 1 sqrt) + a 3x3 cofactor solve (1 division) + n divisions.
  */
-static int irls_iter(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t tau, dp_real_t *c, dp_real_t *up,
-                     dp_real_t *lo)
+static int irls_iter(const dp_conseq_geo_t *geo, unsigned n, uint32_t mask, const dp_vec3_t tau, dp_real_t *c,
+                     dp_real_t *up, dp_real_t *lo)
 {
     dp_real_t a[6] = {DP_R(0.0), DP_R(0.0), DP_R(0.0), DP_R(0.0), DP_R(0.0), DP_R(0.0)};
     dp_real_t g[DP_N_THR_MAX];
@@ -194,31 +218,29 @@ static int irls_iter(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t 
     dp_real_t h_sum = DP_R(0.0);
     dp_real_t g_max = DP_R(0.0);
     unsigned i;
-    const unsigned n = acfg->n_thr;
-    thr_geo_t geo;
 
     for (i = 0u; i < n; ++i) {
         if (((mask >> i) & 1u) == 0u) {
             continue;
         }
-        thr_geo(acfg, i, &geo);
-        if (geo.tunnel) {
+        const dp_conseq_geo_t *gg = &geo[i];
+        if (gg->tunnel != 0u) {
             /* w b b^T; the majoriser's reach is the side the last iterate used (c_i carries its sign) */
-            const dp_real_t w = (c[i] >= DP_R(0.0)) ? (geo.r_pos / c[i]) : (geo.r_neg / -c[i]);
-            a[0] += w * geo.b[0] * geo.b[0];
-            a[1] += w * geo.b[0] * geo.b[1];
-            a[2] += w * geo.b[0] * geo.b[2];
-            a[3] += w * geo.b[1] * geo.b[1];
-            a[4] += w * geo.b[1] * geo.b[2];
-            a[5] += w * geo.b[2] * geo.b[2];
+            const dp_real_t w = (c[i] >= DP_R(0.0)) ? (gg->r_pos / c[i]) : (gg->r_neg / -c[i]);
+            a[0] += w * gg->p[0] * gg->p[0];
+            a[1] += w * gg->p[0] * gg->p[1];
+            a[2] += w * gg->p[0] * gg->p[2];
+            a[3] += w * gg->p[1] * gg->p[1];
+            a[4] += w * gg->p[1] * gg->p[2];
+            a[5] += w * gg->p[2] * gg->p[2];
         } else {
             /* w B_i B_i^T, B_i B_i^T = [1 0 -Y; 0 1 X; -Y X X^2 + Y^2] */
-            const dp_real_t w = geo.r_pos / c[i];
+            const dp_real_t w = gg->r_pos / c[i];
             a[0] += w;
-            a[2] -= w * geo.Y;
+            a[2] -= w * gg->p[1];
             a[3] += w;
-            a[4] += w * geo.X;
-            a[5] += w * (geo.X * geo.X + geo.Y * geo.Y);
+            a[4] += w * gg->p[0];
+            a[5] += w * (gg->p[0] * gg->p[0] + gg->p[1] * gg->p[1]);
         }
     }
     if (!solve3_sym(a, tau, lam)) {
@@ -227,16 +249,17 @@ static int irls_iter(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t 
     for (i = 0u; i < n; ++i) {
         dp_real_t gi;
         dp_real_t r;
+        const dp_conseq_geo_t *gg;
         if (((mask >> i) & 1u) == 0u) {
             continue;
         }
-        thr_geo(acfg, i, &geo);
-        if (geo.tunnel) {
-            const dp_real_t s = geo.b[0] * lam[0] + geo.b[1] * lam[1] + geo.b[2] * lam[2];
-            const dp_real_t w = (c[i] >= DP_R(0.0)) ? (geo.r_pos / c[i]) : (geo.r_neg / -c[i]);
+        gg = &geo[i];
+        if (gg->tunnel != 0u) {
+            const dp_real_t s = gg->p[0] * lam[0] + gg->p[1] * lam[1] + gg->p[2] * lam[2];
+            const dp_real_t w = (c[i] >= DP_R(0.0)) ? (gg->r_pos / c[i]) : (gg->r_neg / -c[i]);
             gi = DP_FABS(s);
             /* f_i = w s: its own limit is f_max ahead, -f_min astern */
-            r = (s >= DP_R(0.0)) ? geo.r_pos : geo.r_neg;
+            r = (s >= DP_R(0.0)) ? gg->r_pos : gg->r_neg;
             if (r > DP_R(0.0)) {
                 const dp_real_t ui = w * gi / r;
                 u_max = (ui > u_max) ? ui : u_max;
@@ -247,14 +270,14 @@ static int irls_iter(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t 
             gi = (s >= DP_R(0.0)) ? gi : -gi; /* signed: the side for the next weight */
         } else {
             /* g_i = B_i^T lambda = (l0 - Y l2, l1 + X l2) */
-            const dp_real_t gx = lam[0] - geo.Y * lam[2];
-            const dp_real_t gy = lam[1] + geo.X * lam[2];
+            const dp_real_t gx = lam[0] - gg->p[1] * lam[2];
+            const dp_real_t gy = lam[1] + gg->p[0] * lam[2];
             gi = DP_SQRT(gx * gx + gy * gy);
             {
                 const dp_real_t ui = gi / c[i];
                 u_max = (ui > u_max) ? ui : u_max;
             }
-            h_sum += geo.r_pos * gi;
+            h_sum += gg->r_pos * gi;
         }
         g[i] = gi;
         g_max = (DP_FABS(gi) > g_max) ? DP_FABS(gi) : g_max;
@@ -281,12 +304,12 @@ static int irls_iter(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t 
 }
 
 /** Scaled load of the tau in N, N, N m. */
-static void scale_load(const dp_alloc_cfg_t *acfg, const dp_vec3_t tau_N, dp_real_t gain, dp_vec3_t tau_s)
+static void scale_load(dp_real_t f_ref_N, dp_real_t l_ref_m, const dp_vec3_t tau_N, dp_real_t gain, dp_vec3_t tau_s)
 {
-    const dp_real_t inv_f = gain / acfg->f_ref_N;
+    const dp_real_t inv_f = gain / f_ref_N;
     tau_s[0] = tau_N[0] * inv_f;
     tau_s[1] = tau_N[1] * inv_f;
-    tau_s[2] = tau_N[2] * inv_f / acfg->l_ref_m;
+    tau_s[2] = tau_N[2] * inv_f / l_ref_m;
 }
 
 static int is_zero3(const dp_vec3_t v)
@@ -295,8 +318,7 @@ static int is_zero3(const dp_vec3_t v)
 }
 
 /* Start a case: uniform weights, empty bracket. Returns 1 if the case is already decided (zero load, no set). */
-static int case_start(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t tau_s, dp_real_t *c, dp_real_t *up,
-                      dp_real_t *lo)
+static int case_start(unsigned n, uint32_t mask, const dp_vec3_t tau_s, dp_real_t *c, dp_real_t *up, dp_real_t *lo)
 {
     unsigned i;
     for (i = 0u; i < (unsigned)DP_N_THR_MAX; ++i) {
@@ -308,7 +330,7 @@ static int case_start(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_vec3_t
         return 1;
     }
     *up = DP_CONSEQ_UTIL_MAX;
-    return (mask & ((acfg->n_thr >= 32u) ? 0xFFFFFFFFu : ((1u << acfg->n_thr) - 1u))) == 0u;
+    return (mask & ((n >= 32u) ? 0xFFFFFFFFu : ((1u << n) - 1u))) == 0u;
 }
 
 /*
@@ -334,6 +356,7 @@ dp_status_t dp_conseq_util(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_v
                            dp_real_t *lo, dp_real_t *up)
 {
     dp_real_t c[DP_N_THR_MAX];
+    dp_conseq_geo_t geo[DP_N_THR_MAX];
     dp_vec3_t tau_s;
     uint16_t it;
     if ((acfg == NULL) || (tau_N == NULL) || (lo == NULL) || (up == NULL) || (n_iter < 1u) ||
@@ -344,12 +367,13 @@ dp_status_t dp_conseq_util(const dp_alloc_cfg_t *acfg, uint32_t mask, const dp_v
     if (!dp_all_finite(tau_N, DP_DOF)) {
         return DP_ERR_NANINF;
     }
-    scale_load(acfg, tau_N, DP_R(1.0), tau_s);
-    if (case_start(acfg, mask, tau_s, c, up, lo)) {
+    geo_all(acfg, geo);
+    scale_load(acfg->f_ref_N, acfg->l_ref_m, tau_N, DP_R(1.0), tau_s);
+    if (case_start(acfg->n_thr, mask, tau_s, c, up, lo)) {
         return DP_OK;
     }
     for (it = 0u; it < n_iter; ++it) {
-        if (!irls_iter(acfg, mask, tau_s, c, up, lo)) {
+        if (!irls_iter(geo, acfg->n_thr, mask, tau_s, c, up, lo)) {
             singular_end(up, lo);
             return DP_OK;
         }
@@ -402,15 +426,14 @@ static void case_end(dp_conseq_t *self, unsigned n)
     self->it = 0u;
 }
 
-void dp_conseq_step(dp_conseq_t *self, const dp_alloc_cfg_t *acfg, const dp_vec3_t d_hat, uint32_t avail_mask,
-                    dp_conseq_out_t *out)
+void dp_conseq_step(dp_conseq_t *self, const dp_vec3_t d_hat, uint32_t avail_mask, dp_conseq_out_t *out)
 {
-    const unsigned n = acfg->n_thr;
+    const unsigned n = self->n_thr;
     const uint32_t avail = avail_mask & ((n >= 32u) ? 0xFFFFFFFFu : ((1u << n) - 1u));
     unsigned budget = self->cfg.n_iter;
     unsigned guard;
 
-    if (self->cfg.enable == 0) {
+    if ((self->cfg.enable == 0) || (n == 0u)) {
         clear_report(out);
         return;
     }
@@ -434,15 +457,15 @@ void dp_conseq_step(dp_conseq_t *self, const dp_alloc_cfg_t *acfg, const dp_vec3
                 continue;
             }
             /* the case's load, frozen: tau_req = -(1 + m) d_f (scaled) */
-            scale_load(acfg, self->d_f, -(DP_R(1.0) + self->cfg.margin), self->tau_s);
-            if (case_start(acfg, mask, self->tau_s, self->c, &self->up, &self->lo)) {
+            scale_load(self->f_ref_N, self->l_ref_m, self->d_f, -(DP_R(1.0) + self->cfg.margin), self->tau_s);
+            if (case_start(n, mask, self->tau_s, self->c, &self->up, &self->lo)) {
                 case_end(self, n);
                 continue;
             }
         }
         --budget;
         self->it = (uint16_t)(self->it + 1u);
-        if (!irls_iter(acfg, mask, self->tau_s, self->c, &self->up, &self->lo)) {
+        if (!irls_iter(self->geo, n, mask, self->tau_s, self->c, &self->up, &self->lo)) {
             singular_end(&self->up, &self->lo);
             case_end(self, n);
         } else if (case_converged(self->up, self->lo) || (self->it >= self->cfg.iter_case)) {

@@ -69,10 +69,23 @@ typedef struct {
     uint8_t alarm;           /**< 1: util_worst > util_on (until it falls below util_off) */
 } dp_conseq_out_t;
 
+/** Scaled geometry and reach of one thruster (derived from the allocator's configuration). */
+typedef struct {
+    dp_real_t p[3];   /**< azimuth: (x / l_ref, y / l_ref, 0); tunnel: its column b = (cos a, sin a, x sin a - y cos a)
+                           in the scaled units */
+    dp_real_t r_pos;  /**< reach / f_ref: azimuth disk radius; tunnel forward limit */
+    dp_real_t r_neg;  /**< tunnel astern limit -f_min / f_ref (azimuth: = r_pos) */
+    uint8_t tunnel;   /**< 1: tunnel (a segment), 0: azimuth (a disk) */
+} dp_conseq_geo_t;
+
 /** State. Caller allocates; part of dp_ctrl_t. */
 typedef struct {
     dp_conseq_cfg_t cfg;
     dp_real_t dt_s;
+    dp_conseq_geo_t geo[DP_N_THR_MAX];    /**< thrusters, from dp_conseq_set_thrusters */
+    dp_real_t f_ref_N;                    /**< force scale (the allocator's f_ref_N) */
+    dp_real_t l_ref_m;                    /**< moment arm scale (the allocator's l_ref_m) */
+    uint8_t n_thr;                        /**< thrusters; 0 until dp_conseq_set_thrusters (the step reports nothing) */
     dp_vec3_t d_f;                        /**< filtered d_hat, N, N, N m */
     dp_real_t c[DP_N_THR_MAX];            /**< current case: IRLS weights |B_i^T lambda| (tunnel: signed) */
     dp_vec3_t tau_s;                      /**< current case: scaled load (tau / f_ref, moment / (f_ref l_ref)) */
@@ -107,16 +120,21 @@ dp_status_t dp_conseq_init(dp_conseq_t *self, const dp_conseq_cfg_t *cfg, dp_rea
 dp_status_t dp_conseq_retune(dp_conseq_t *self, const dp_conseq_cfg_t *cfg);
 
 /**
+ * Derive the thruster geometry and reach from the allocator's configuration (call after init and after every
+ * change of the thrusters' limits: dp_ctrl_init and dp_ctrl_retune do). Ignores an invalid acfg (keeps the old).
+ * Cost: n divisions pairs, a tunnel's sin and cos.
+ */
+void dp_conseq_set_thrusters(dp_conseq_t *self, const dp_alloc_cfg_t *acfg);
+
+/**
  * One control period: filter d_hat, run at most cfg.n_iter iterations, update the report (self->out, copied to
  * *out). Observes only: changes nothing but its own state. A non-finite d_hat is not filtered (the period is
  * skipped). When cfg.enable = 0 it clears *out (worst = DP_CONSEQ_NONE) and returns.
- * @param acfg       the allocator's thrusters (geometry, f_min, f_max, f_ref_N, l_ref_m)
  * @param d_hat      observer output of this period, N, N, N m (body axes)
  * @param avail_mask bit i: thruster i available now
  * Cost: see the file comment (at most n_iter iterations).
  */
-void dp_conseq_step(dp_conseq_t *self, const dp_alloc_cfg_t *acfg, const dp_vec3_t d_hat, uint32_t avail_mask,
-                    dp_conseq_out_t *out);
+void dp_conseq_step(dp_conseq_t *self, const dp_vec3_t d_hat, uint32_t avail_mask, dp_conseq_out_t *out);
 
 /**
  * The utilisation bracket of (C-1) for thruster set mask and load tau_N (N, N, N m) after n_iter iterations of

@@ -30,11 +30,12 @@
 #define DP_CTRL_ANGLE_MAX_RAD DP_R(1.0e5)
 
 /*
- * Host bound, both variants. 8448 B (8 KiB + 256 B) since the allocator's kinds, bias and hold (D-ALLOC-9/10)
+ * Host bound, both variants. 9216 B (9 KiB) since the consequence analysis (dp_conseq_t); 8448 B (8 KiB + 256 B)
+ * before it, since the allocator's kinds, bias and hold (D-ALLOC-9/10)
  * joined the nav estimator: the double build (host reference only, never on a target) needs 8240 B; the target's
  * float state is held to its own budget (firmware/port/cortex-m/dp_sizes.c, tools/wcet/budget.toml).
  */
-DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 8704u, ctrl_state_fits_8k_512);
+DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 9216u, ctrl_state_fits_9k);
 
 /* ---------------------------------------------------------------------------------------------------------------- */
 
@@ -221,6 +222,7 @@ dp_status_t dp_ctrl_init(dp_ctrl_t *self, const dp_ctrl_cfg_t *cfg)
     }
     if ((st == DP_OK) && (cfg->alloc_enable != 0)) {
         st = dp_alloc_init(&self->alloc, &cfg->alloc, NULL, NULL);
+        dp_conseq_set_thrusters(&self->conseq, &self->alloc.cfg);
     }
     if (st != DP_OK) {
         return st;
@@ -291,6 +293,7 @@ dp_status_t dp_ctrl_retune(dp_ctrl_t *self, const dp_ctrl_cfg_t *cfg)
             return st; /* DP_ERR_COLD: geometry; nothing has changed yet */
         }
         self->f_fb_excess_N = excess;
+        dp_conseq_set_thrusters(&self->conseq, &self->alloc.cfg); /* derived: the reach follows f_min, f_max */
     }
     (void)dp_nav_retune(&self->nav, &cfg->nav);
     (void)dp_obs_retune(&self->obs, &cfg->obs);
@@ -607,7 +610,7 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
     /* 8. consequence analysis (observes d_hat and the availability; the commands above are final) */
     if (self->alloc_enable != 0) {
         dp_conseq_out_t co;
-        dp_conseq_step(&self->conseq, &self->alloc.cfg, lin.d_hat, mask, &co);
+        dp_conseq_step(&self->conseq, lin.d_hat, mask, &co);
         conseq_telemetry(&co, out);
     } else {
         conseq_telemetry(&self->conseq.out, out);

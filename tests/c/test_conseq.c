@@ -174,6 +174,7 @@ static void test_schedule_and_alarm(void **state)
     }
     assert_true(worst_ref > DP_R(0.0));
     assert_int_equal(dp_conseq_init(&s, &c, DP_R(0.1)), DP_OK);
+    dp_conseq_set_thrusters(&s, &cfg.alloc);
     {
         /* levels: 0.5, 1.2, 0.9 (inside the band: held), 0.6 of the alarm threshold */
         const double lv[4] = {0.5, 1.2, 0.9, 0.6};
@@ -186,7 +187,7 @@ static void test_schedule_and_alarm(void **state)
             d[2] = (dp_real_t)(load[2] * scale);
             for (it = 0u; it < 300u; ++it) { /* 30 s = 30 filter time constants */
                 const uint32_t n_before = s.n_cases;
-                dp_conseq_step(&s, &cfg.alloc, d, 0xFu, &o);
+                dp_conseq_step(&s, d, 0xFu, &o);
                 assert_true(s.n_cases - n_before <= 2u); /* a case ends per period at most (+ a zero-load one) */
             }
             assert_int_equal(o.alarm, want[j]);
@@ -199,7 +200,7 @@ static void test_schedule_and_alarm(void **state)
     /* disabled: the report is cleared, nothing runs */
     c.enable = 0;
     assert_int_equal(dp_conseq_retune(&s, &c), DP_OK);
-    dp_conseq_step(&s, &cfg.alloc, d, 0xFu, &o);
+    dp_conseq_step(&s, d, 0xFu, &o);
     assert_int_equal(o.worst, DP_CONSEQ_NONE);
     assert_true((double)o.util_worst == 0.0);
 }

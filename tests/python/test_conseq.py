@@ -171,7 +171,7 @@ def test_alarm_hysteresis_and_round_robin(core: ModuleType) -> None:
     cs = core.ffi.new("dp_conseq_t *")
     assert core.lib.dp_conseq_init(cs, core.ffi.addressof(c), 0.1) == 0
     out = core.ffi.new("dp_conseq_out_t *")
-    alloc = core.ffi.addressof(cfg.alloc)
+    core.lib.dp_conseq_set_thrusters(cs, core.ffi.addressof(cfg.alloc))
     # the worst single failure for a pure sway load: reference via dp_conseq_util at 64 iterations
     d_unit = np.array([0.0, -1.0, 0.0])  # environment pushes to port: thrusters push to starboard
 
@@ -184,7 +184,7 @@ def test_alarm_hysteresis_and_round_robin(core: ModuleType) -> None:
     for lvl in levels:
         d = core.ffi.new("dp_vec3_t", [float(v) for v in d_unit * lvl])
         for _ in range(400):  # 40 s: 40 filter time constants, many sweeps
-            core.lib.dp_conseq_step(cs, alloc, d, 0b1111, out)
+            core.lib.dp_conseq_step(cs, d, 0b1111, out)
         alarms.append(out.alarm)
         assert out.util_worst == pytest.approx(worst_for(lvl), rel=2e-3)
         assert out.util_worst_lo <= out.util_worst
@@ -195,7 +195,7 @@ def test_alarm_hysteresis_and_round_robin(core: ModuleType) -> None:
     worst = out.worst
     d = core.ffi.new("dp_vec3_t", [float(v) for v in d_unit * levels[0]])
     for _ in range(200):
-        core.lib.dp_conseq_step(cs, alloc, d, 0b1111 & ~(1 << worst), out)
+        core.lib.dp_conseq_step(cs, d, 0b1111 & ~(1 << worst), out)
     assert out.worst != worst
     assert out.util_now == pytest.approx(_c_util(core, cfg, 0b1111 & ~(1 << worst), -d_unit * levels[0])[1],
                                          rel=2e-3)
