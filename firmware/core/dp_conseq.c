@@ -408,9 +408,10 @@ static void sweep_end(dp_conseq_t *self)
     }
 }
 
-/* Case k done: fold it into the sweep, go to the next case (or end the sweep). */
-static void case_end(dp_conseq_t *self, unsigned n)
+/* Case k done: fold it into the sweep, go to the next case (or end the sweep: returns 1). */
+static int case_end(dp_conseq_t *self, unsigned n)
 {
+    int swept = 0;
     dp_count(&self->n_cases);
     if (self->k < n) {
         if ((self->sweep_worst == DP_CONSEQ_NONE) || (self->up > self->sweep_util)) {
@@ -422,8 +423,10 @@ static void case_end(dp_conseq_t *self, unsigned n)
     } else {
         sweep_end(self);
         start_sweep(self, self->avail_case);
+        swept = 1;
     }
     self->it = 0u;
+    return swept;
 }
 
 void dp_conseq_step(dp_conseq_t *self, const dp_vec3_t d_hat, uint32_t avail_mask, dp_conseq_out_t *out)
@@ -448,7 +451,8 @@ void dp_conseq_step(dp_conseq_t *self, const dp_vec3_t d_hat, uint32_t avail_mas
     if (avail != self->avail_case) {
         start_sweep(self, avail); /* a real change of availability: the sweep so far is stale */
     }
-    /* each pass either spends an iteration or ends a case; at most n + 1 cases end without spending one */
+    /* each pass spends an iteration or ends a case; at most one sweep ends per period (a zero load decides every
+     * case at once), so at most n + 1 passes spend nothing */
     for (guard = 0u; (budget > 0u) && (guard < (unsigned)(DP_CONSEQ_ITER_MAX + 2 * DP_N_THR_MAX + 2)); ++guard) {
         const uint32_t mask = case_mask(self, n);
         if (self->it == 0u) {
@@ -459,7 +463,9 @@ void dp_conseq_step(dp_conseq_t *self, const dp_vec3_t d_hat, uint32_t avail_mas
             /* the case's load, frozen: tau_req = -(1 + m) d_f (scaled) */
             scale_load(self->f_ref_N, self->l_ref_m, self->d_f, -(DP_R(1.0) + self->cfg.margin), self->tau_s);
             if (case_start(n, mask, self->tau_s, self->c, &self->up, &self->lo)) {
-                case_end(self, n);
+                if (case_end(self, n)) {
+                    break;
+                }
                 continue;
             }
         }
@@ -467,9 +473,13 @@ void dp_conseq_step(dp_conseq_t *self, const dp_vec3_t d_hat, uint32_t avail_mas
         self->it = (uint16_t)(self->it + 1u);
         if (!irls_iter(self->geo, n, mask, self->tau_s, self->c, &self->up, &self->lo)) {
             singular_end(&self->up, &self->lo);
-            case_end(self, n);
+            if (case_end(self, n)) {
+                break;
+            }
         } else if (case_converged(self->up, self->lo) || (self->it >= self->cfg.iter_case)) {
-            case_end(self, n);
+            if (case_end(self, n)) {
+                break;
+            }
         }
     }
     *out = self->out;
