@@ -291,3 +291,35 @@ def seagoing_figs(outdir: Path, base: str, runs: dict[str, Result]) -> list[Path
             out.append(thrusters_fig(outdir / f"sea-{base}-{k}-thrusters.png",
                                      f"{base}, {k}: thrust and azimuth of each thruster", rk))
     return out
+
+
+def conseq_fig(path: Path, runs: dict[str, Result], f_limit_m: float = 5.0) -> Path:
+    """Online consequence analysis (docs/capability.md): per run, the worst single failure's utilisation
+    (conseq_util), the present one (conseq_util_now), the alarm, and the radial position error."""
+    fig, axes = plt.subplots(2, 1, figsize=(9.0, 6.5), sharex=True)
+    for name, r in runs.items():
+        t = r.t
+        e = r.error()
+        rad = np.hypot(e[:, 0], e[:, 1])
+        line = axes[0].plot(t, r.out["conseq_util"], lw=1.2, label=f"{name}: worst failure")[0]
+        axes[0].plot(t, r.out["conseq_util_now"], lw=0.8, ls="--", color=line.get_color(),
+                     label=f"{name}: present set")
+        on = np.nonzero(r.out["conseq_alarm"] > 0)[0]
+        if len(on):
+            axes[0].axvline(t[on[0]], color=line.get_color(), lw=0.8, ls=":")
+            axes[1].axvline(t[on[0]], color=line.get_color(), lw=0.8, ls=":")
+        axes[1].plot(t, rad, lw=1.0, color=line.get_color(), label=name)
+    axes[0].axhline(1.0, color="k", lw=0.6)
+    axes[0].set_ylim(0.0, 3.0)
+    axes[0].set_ylabel("utilisation incl. margin")
+    axes[0].legend(fontsize=7, loc="upper left")
+    axes[1].axhline(f_limit_m, color="k", lw=0.6)
+    axes[1].set_ylim(0.0, 3.0 * f_limit_m)
+    axes[1].set_ylabel("radial error, m")
+    axes[1].set_xlabel("t, s (dotted: consequence alarm raised)")
+    axes[1].legend(fontsize=7, loc="upper left")
+    fig.suptitle("Online consequence analysis in growing weather")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
