@@ -379,6 +379,59 @@ static void test_thruster_lost_in_auto_excluded_at_once(void **state)
     assert_true(found);
 }
 
+/* The consequence alarm (DP_NODE_ALARM_CONSEQ): thresholds lowered so that the step's own load trips it; the
+ * STATUSTEXT names the worst failure's thruster and its utilisation; STANDBY clears it. */
+static void test_consequence_alarm(void **state)
+{
+    (void)state;
+    dp_node_t *n = fresh();
+    uint64_t t = warm_up(n, 1000u);
+    int found = 0;
+    assert_int_equal(dp_node_param_set(n, "CSQ_UTIL_OFF", 0.0f), DP_OK);
+    assert_int_equal(dp_node_param_set(n, "CSQ_UTIL_ON", 0.001f), DP_OK);
+    assert_int_equal(dp_node_param_set(n, "CSQ_TAU", 0.1f), DP_OK);
+    assert_int_equal(dp_node_param_set(n, "CSQ_UTIL_ON", 20.0f), DP_ERR_RANGE);  /* out of the table's range */
+    assert_int_equal(dp_node_param_set(n, "CSQ_UTIL_OFF", 0.5f), DP_ERR_INVAL);  /* above util_on: dp_conseq_check_cfg */
+    assert_int_equal(dp_node_set_mode(n, DP_NODE_MODE_AUTO, t), DP_OK);
+    assert_int_equal(dp_node_set_setpoint(n, 10.0f, 5.0f, 0.3f), DP_OK);
+    for (unsigned k = 0; k < 100 && !found; ++k) {
+        uint8_t buf[DP_NODE_MAV_TXBUF_LEN];
+        size_t len;
+        mavlink_message_t msg;
+        mavlink_status_t st;
+        double f[4];
+        double a[4];
+        for (unsigned i = 0; i < 4; ++i) { /* the drives follow: the held-still hull is an environmental load */
+            f[i] = (double)n->out.f_cmd_N[i];
+            a[i] = (double)n->out.alpha_cmd_rad[i];
+        }
+        t += DT_US;
+        ts_nav(n, TS_LAT0, TS_LON0, 0, 0, 0.3, 0, t);
+        ts_fb_all(n, (uint8_t)(8 + k), f, a, t);
+        dp_node_tick(n, t);
+        len = dp_node_tx_mavlink(n, buf, sizeof(buf));
+        memset(&st, 0, sizeof(st));
+        for (size_t j = 0; j < len; ++j) {
+            if (mavlink_parse_char(MAVLINK_COMM_0, buf[j], &msg, &st) && msg.msgid == MAVLINK_MSG_ID_STATUSTEXT) {
+                char text[51] = {0};
+                mavlink_msg_statustext_get_text(&msg, text);
+                if (strncmp(text, "consequence: loss of THR", 24) == 0) {
+                    found = 1;
+                    assert_true(text[24] >= '1' && text[24] <= '4');
+                    assert_non_null(strstr(text, " -> "));
+                    assert_non_null(strstr(text, " %"));
+                }
+            }
+        }
+        ts_drain(n);
+    }
+    assert_true(found);
+    assert_true(n->alarms & DP_NODE_ALARM_CONSEQ);
+    assert_true(n->out.conseq_worst < 4u);
+    assert_int_equal(dp_node_set_mode(n, DP_NODE_MODE_STANDBY, t), DP_OK);
+    assert_false(n->alarms & DP_NODE_ALARM_CONSEQ);
+}
+
 static void test_params(void **state)
 {
     (void)state;
@@ -729,6 +782,7 @@ int main(void)
         cmocka_unit_test(test_nav_body_speed),
         cmocka_unit_test(test_n_thr_lowered),
         cmocka_unit_test(test_feedback_at_time_zero),
+        cmocka_unit_test(test_consequence_alarm),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
