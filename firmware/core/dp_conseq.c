@@ -176,19 +176,23 @@ void dp_conseq_set_thrusters(dp_conseq_t *self, const dp_alloc_cfg_t *acfg)
     self->f_ref_N = acfg->f_ref_N;
 }
 
+/** Upper triangle of a symmetric 3x3 matrix. */
+typedef struct {
+    dp_real_t a00, a01, a02, a11, a12, a22;
+} sym3_t;
+
 /* lambda = A^-1 tau for symmetric A by cofactors; 0 if A is (numerically) singular. */
-static int solve3_sym(const dp_real_t a[6], const dp_vec3_t tau, dp_vec3_t lam)
+static int solve3_sym(const sym3_t *A, const dp_vec3_t tau, dp_vec3_t lam)
 {
-    /* a = [A00 A01 A02 A11 A12 A22] */
-    const dp_real_t c00 = a[3] * a[5] - a[4] * a[4];
-    const dp_real_t c01 = a[2] * a[4] - a[1] * a[5];
-    const dp_real_t c02 = a[1] * a[4] - a[2] * a[3];
-    const dp_real_t c11 = a[0] * a[5] - a[2] * a[2];
-    const dp_real_t c12 = a[1] * a[2] - a[0] * a[4];
-    const dp_real_t c22 = a[0] * a[3] - a[1] * a[1];
-    const dp_real_t det = a[0] * c00 + a[1] * c01 + a[2] * c02;
+    const dp_real_t c00 = A->a11 * A->a22 - A->a12 * A->a12;
+    const dp_real_t c01 = A->a02 * A->a12 - A->a01 * A->a22;
+    const dp_real_t c02 = A->a01 * A->a12 - A->a02 * A->a11;
+    const dp_real_t c11 = A->a00 * A->a22 - A->a02 * A->a02;
+    const dp_real_t c12 = A->a01 * A->a02 - A->a00 * A->a12;
+    const dp_real_t c22 = A->a00 * A->a11 - A->a01 * A->a01;
+    const dp_real_t det = A->a00 * c00 + A->a01 * c01 + A->a02 * c02;
     dp_real_t inv;
-    if (!(det > DP_CONSEQ_DET_REL * a[0] * a[3] * a[5])) {
+    if (!(det > DP_CONSEQ_DET_REL * A->a00 * A->a11 * A->a22)) {
         return 0;
     }
     inv = DP_R(1.0) / det;
@@ -211,7 +215,7 @@ static int solve3_sym(const dp_real_t a[6], const dp_vec3_t tau, dp_vec3_t lam)
 static int irls_iter(const dp_conseq_geo_t *geo, unsigned n, uint32_t mask, const dp_vec3_t tau, dp_real_t *c,
                      dp_real_t *up, dp_real_t *lo)
 {
-    dp_real_t a[6] = {DP_R(0.0), DP_R(0.0), DP_R(0.0), DP_R(0.0), DP_R(0.0), DP_R(0.0)};
+    sym3_t A = {DP_R(0.0), DP_R(0.0), DP_R(0.0), DP_R(0.0), DP_R(0.0), DP_R(0.0)};
     dp_real_t g[DP_N_THR_MAX];
     dp_vec3_t lam;
     dp_real_t u_max = DP_R(0.0);
@@ -227,23 +231,23 @@ static int irls_iter(const dp_conseq_geo_t *geo, unsigned n, uint32_t mask, cons
         if (gg->tunnel != 0u) {
             /* w b b^T; the majoriser's reach is the side the last iterate used (c_i carries its sign) */
             const dp_real_t w = (c[i] >= DP_R(0.0)) ? (gg->r_pos / c[i]) : (gg->r_neg / -c[i]);
-            a[0] += w * gg->p[0] * gg->p[0];
-            a[1] += w * gg->p[0] * gg->p[1];
-            a[2] += w * gg->p[0] * gg->p[2];
-            a[3] += w * gg->p[1] * gg->p[1];
-            a[4] += w * gg->p[1] * gg->p[2];
-            a[5] += w * gg->p[2] * gg->p[2];
+            A.a00 += w * gg->p[0] * gg->p[0];
+            A.a01 += w * gg->p[0] * gg->p[1];
+            A.a02 += w * gg->p[0] * gg->p[2];
+            A.a11 += w * gg->p[1] * gg->p[1];
+            A.a12 += w * gg->p[1] * gg->p[2];
+            A.a22 += w * gg->p[2] * gg->p[2];
         } else {
             /* w B_i B_i^T, B_i B_i^T = [1 0 -Y; 0 1 X; -Y X X^2 + Y^2] */
             const dp_real_t w = gg->r_pos / c[i];
-            a[0] += w;
-            a[2] -= w * gg->p[1];
-            a[3] += w;
-            a[4] += w * gg->p[0];
-            a[5] += w * (gg->p[0] * gg->p[0] + gg->p[1] * gg->p[1]);
+            A.a00 += w;
+            A.a02 -= w * gg->p[1];
+            A.a11 += w;
+            A.a12 += w * gg->p[0];
+            A.a22 += w * (gg->p[0] * gg->p[0] + gg->p[1] * gg->p[1]);
         }
     }
-    if (!solve3_sym(a, tau, lam)) {
+    if (!solve3_sym(&A, tau, lam)) {
         return 0;
     }
     for (i = 0u; i < n; ++i) {
