@@ -156,6 +156,30 @@ def build_node(variant: str) -> Path:
     return install(so)
 
 
+# ---- the SIL's plant in C (sil/csrc/hf_plant.c): the world, not the firmware; one module, double only --------
+CSRC = PKG.parent / "csrc"
+
+
+def build_plant() -> Path:
+    """``holdfast_sil._hf_plant``: hull, environment look-up and thrusters of sim.py's loop in C (hf_plant.h)."""
+    ffi = cffi.FFI()
+    ffi.cdef(preprocess(CSRC / "hf_plant.h", [], [CSRC])
+             + "#define HF_PLANT_MAX_THR ...\n#define HF_PLANT_MAX_FAULTS ...\n#define HF_ERR_GRID ...\n")
+    ffi.set_source(
+        "holdfast_sil._hf_plant",
+        '#include "hf_plant.h"\n',
+        sources=[str(CSRC / "hf_plant.c")],
+        include_dirs=[str(CSRC)],
+        extra_compile_args=["-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-D_GNU_SOURCE", "-Wall",
+                            "-Wextra"],
+        libraries=["m"],
+    )
+    tmp = BUILD / "cffi" / "plant"
+    tmp.mkdir(parents=True, exist_ok=True)
+    so = Path(ffi.compile(tmpdir=str(tmp), verbose=False))
+    return install(so)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description="build holdfast cffi modules")
     ap.add_argument("--variant", choices=["double", "float", "all"], default="all")
@@ -164,6 +188,7 @@ def main() -> int:
         print(f"built {build(v)}")
         if (NODE / "dp_node.h").exists():
             print(f"built {build_node(v)}")
+    print(f"built {build_plant()}")
     return 0
 
 

@@ -94,19 +94,26 @@ def cmd_bench(a: argparse.Namespace) -> int:
     from .scenario import load_scenario
     scn = load_scenario(a.scenario)
     sim.run(scn, variant=a.variant)  # warm-up (imports, page cache)
+    from .plant import available
     walls = []
+    cpus = []
     loops = []
     for _ in range(a.repeat):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         r = sim.run(scn, variant=a.variant)
+        cpus.append(time.process_time() - c0)
         walls.append(time.perf_counter() - t0)
         loops.append(r.wall_s)
     med = statistics.median(walls)
     print(f"bench: {scn.name}, {scn.duration_s:g} s simulated, control {1 / scn.dt_s:g} Hz, physics "
-          f"{scn.physics_hz:g} Hz, in-process ({a.variant}), {a.repeat} runs")
+          f"{scn.physics_hz:g} Hz, in-process ({a.variant}), plant in {'C' if available() else 'Python'}, "
+          f"{a.repeat} runs")
     print("  wall per run (s): " + ", ".join(f"{w:.3f}" for w in walls))
-    print(f"  median {med:.3f} s (loop incl. environment set-up {statistics.median(loops):.3f} s) -> "
-          f"{scn.duration_s / med:.0f}x faster than real time (goal >= 100x)")
+    print("  CPU per run (s):  " + ", ".join(f"{c:.3f}" for c in cpus))
+    print(f"  median {med:.3f} s wall, {statistics.median(cpus):.3f} s CPU (loop incl. environment set-up "
+          f"{statistics.median(loops):.3f} s wall) -> {scn.duration_s / med:.0f}x faster than real time "
+          "(goal >= 100x; a 500 s run < 0.25 s on one core)")
     return 0
 
 

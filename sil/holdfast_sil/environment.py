@@ -24,6 +24,7 @@ holdfast's choices are in data/sea_states.toml (D-SIL-5).
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -32,6 +33,11 @@ from typing import Any
 import numpy as np
 
 from . import coeffs
+
+try:  # the precomputation's trigonometry in C (sil/csrc/hf_plant.c): the same bits, about 1.5 times faster
+    from . import _hf_plant as _cplant  # type: ignore[attr-defined]
+except ImportError:  # not built: numpy does it
+    _cplant = None
 
 KNOT = 1852.0 / 3600.0  # m/s
 
@@ -153,6 +159,36 @@ def keep_precomputed(maxsize: int) -> None:
         del _PRECOMPUTED[next(iter(_PRECOMPUTED))]
 
 
+class _CTrig:
+    """The precomputation's two trigonometric sums' terms in C (hf_env_phasors, hf_env_cos)."""
+
+    def __init__(self, mod: Any) -> None:
+        self.ffi, self.lib = mod.ffi, mod.lib
+
+    def _p(self, a: np.ndarray) -> Any:
+        return self.ffi.cast("double *", self.ffi.from_buffer(a))
+
+    def phasors(self, t: np.ndarray, w: np.ndarray, eps: np.ndarray) -> np.ndarray:
+        t, w, eps = (np.ascontiguousarray(a, dtype=np.float64) for a in (t, w, eps))
+        ph = np.empty((t.size, w.size), dtype=complex)
+        self.lib.hf_env_phasors(self._p(t), t.size, self._p(w), self._p(eps), w.size,
+                                self.ffi.cast("double *", self.ffi.from_buffer(ph)))
+        return ph
+
+    def gusts(self, t: np.ndarray, w: np.ndarray, phi: np.ndarray, amp: np.ndarray) -> np.ndarray:
+        t, w, phi, amp = (np.ascontiguousarray(a, dtype=np.float64) for a in (t, w, phi, amp))
+        out = np.empty((t.size, w.size))
+        self.lib.hf_env_cos(self._p(t), t.size, self._p(w), self._p(phi), w.size, self._p(amp), self._p(out))
+        return out
+
+
+def _c_trig() -> _CTrig | None:
+    """The C trigonometry when built and not switched off (HOLDFAST_PLANT=python: numpy, the reference)."""
+    if _cplant is None or os.environ.get("HOLDFAST_PLANT", "c") == "python":
+        return None
+    return _CTrig(_cplant)
+
+
 class Environment:
     """Seeded, precomputed environmental loads for one run.
 
@@ -203,10 +239,14 @@ class Environment:
             sea.n_wind)
         self.wind_f_hz, self.wind_amp, self.wind_phase = fk, ak, phik
         V = np.full(n, V10)
+        trig = _c_trig()
         if V10 > 0 and sea.gusts:
             for lo in range(0, n, 4096):
                 tt = self.t_grid[lo:lo + 4096, None]
-                V[lo:lo + 4096] += (ak * np.cos(2.0 * np.pi * fk * tt + phik)).sum(axis=1)
+                if trig is None:
+                    V[lo:lo + 4096] += (ak * np.cos(2.0 * np.pi * fk * tt + phik)).sum(axis=1)
+                else:
+                    V[lo:lo + 4096] += trig.gusts(tt[:, 0], 2.0 * np.pi * fk, phik, ak).sum(axis=1)
         V = np.maximum(V, 0.0)
         self.V_wind = V
         # q_w(t) L^2 = 0.5 rho_a V^2 L^2 (eq. 45)
@@ -232,12 +272,16 @@ class Environment:
             cj = Aj[:, None] * np.sqrt(T0)  # (n_wave, 3)
             for lo in range(0, n, 2048):
                 tt = self.t_grid[lo:lo + 2048, None]
-                x = wj * tt + epsj
-                # e^{i x} as cos x + i sin x: the same values as np.exp(1j * x) (exp(0) = 1 exactly), without
-                # the scalar complex-exp loop (tests/python/test_capability.py checks the identity)
-                ph = np.empty(x.shape, dtype=complex)  # (chunk, n_wave)
-                ph.real = np.cos(x)
-                ph.imag = np.sin(x)
+                # e^{i x}, x = omega_j t + eps_j, as cos x + i sin x: the same values as np.exp(1j * x)
+                # (exp(0) = 1 exactly), without the scalar complex-exp loop (tests/python/test_capability.py
+                # checks the identity)
+                if trig is None:
+                    x = wj * tt + epsj
+                    ph = np.empty(x.shape, dtype=complex)  # (chunk, n_wave)
+                    ph.real = np.cos(x)
+                    ph.imag = np.sin(x)
+                else:
+                    ph = trig.phasors(tt[:, 0], wj, epsj)
                 z = ph @ cj                          # (chunk, 3)
                 # F_i(t) / g_i = | sum_j A_j sqrt(T0_i(omega_j)) e^{i(omega_j t + eps_j)} |^2 (Newman, diff. freq.)
                 E[lo:lo + 2048] = np.abs(z) ** 2

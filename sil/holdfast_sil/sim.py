@@ -30,6 +30,7 @@ import numpy as np
 from .angles import wrap_pi
 from .environment import Environment, NoEnvironment
 from .link import ControllerLink, make_link, struct_dtype
+from .plant import make_plant
 from .record import Recorder
 from .scenario import Scenario
 from .sensors import RawFeed, Reading, Sensors
@@ -119,7 +120,6 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
         env = Environment(scn.sea, scn.duration_s + 2 * dt, h / 2.0, scn.seed)
     else:
         env = NoEnvironment()
-    load = env.load
     wm = None
     if scn.waves_enabled and isinstance(env, Environment):
         wm = WaveMotion.from_environment(env, scn.rao_scale, scn.rao_file)
@@ -144,6 +144,7 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
     ship = Vessel(scn.ctrl_cfg["model"]["M"], scn.ctrl_cfg["model"]["D"], scn.eta0, scn.nu0)
     thr = Thrusters(specs=scn.specs, faults=scn.faults, f=list(scn.f0), alpha=list(scn.alpha0))
     use_thr = scn.apply == "thrusters"
+    pl = make_plant(ship, thr, env)  # C when built (bit-identical), else the Python objects (plant.py)
     eta_d = list(scn.eta_d)
     zeros = [0.0] * n_thr
 
@@ -168,7 +169,7 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
     # bumpless engage (what the node does when DP is switched on): xi = nu (= 0 = the paper's xi(0)), chi = 0,
     # previous command = thruster feedback (matters only when the thrusters start turned or running)
     # thruster feedback: the model's own lists (updated in place), or zeros when tau_c acts directly (4.1)
-    f_fb, a_fb = (thr.f, thr.alpha) if use_thr else (zeros, zeros)
+    f_fb, a_fb = (pl.f, pl.alpha) if use_thr else (zeros, zeros)
 
     def total(t: float, eta: list[float], nu: list[float]) -> tuple[list[float], list[float], list[float],
                                                                       list[float]]:
@@ -218,10 +219,10 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
     t = 0.0
     for k in range(n_steps):
         t = k * dt
-        ship.t = t
-        thr.apply_faults(t)
-        eta = ship.eta
-        nu = ship.nu
+        pl.t = t
+        pl.apply_faults(t)
+        eta = pl.eta()
+        nu = pl.nu()
         if wm is not None or sens is not None:
             eta_t, nu_t, ew, vw = total(t, eta, nu)
             if wf_log is not None:
@@ -248,28 +249,17 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
         mv_out[off:off + out_sz] = src_out
         if recorder is not None:
             recorder.append(link.last_in, cout)
-        dk = load(t, eta[2], nu[0], nu[1], nu[2])
+        dk = pl.load(t, eta[2])
         if use_thr:
-            tau0 = thr.tau()
+            tau0 = pl.tau()
         else:
             tc = cout.tau_c
             tau0 = (tc[0], tc[1], tc[2])
-        log[k] = (t, *eta, *nu, *dk, *tau0, *thr.f, *thr.alpha)
+        log[k] = (t, *eta, *nu, *dk, *tau0, *pl.f_list(), *pl.alpha_list())
         if k == n_steps - 1:
             break
-        if use_thr:
-            fc = [cout.f_cmd_N[i] for i in range(n_thr)]
-            ac = [cout.alpha_cmd_rad[i] for i in range(n_thr)]
-            tau_j = tau0  # B(alpha) f of the thruster state just logged: the first physics step's force
-            for j in range(n_sub):
-                if j:
-                    thr.apply_faults(ship.t)
-                    tau_j = thr.tau()
-                ship.step(h, tau_j, load)
-                thr.step(h, fc, ac)
-        else:
-            for _ in range(n_sub):
-                ship.step(h, tau0, load)
+        # n_sub physics steps: tau_T = B(alpha) f held over each (4.2), or tau_c over the period (4.1)
+        pl.period(n_sub, h, use_thr, tau0, cout.f_cmd_N, cout.alpha_cmd_rad)
         if bar is not None and k % 200 == 0:
             bar.update(200 if k else 1)
     if bar is not None:
@@ -289,7 +279,7 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
                  tau_hull=log[:, c + 9:c + 12], f_act=log[:, c + 12:c + 12 + n_thr],
                  alpha_act=log[:, c + 12 + n_thr:c + 12 + 2 * n_thr], out=out, status=status, wall_s=wall,
                  counters=counters, info={"n_sub": n_sub, "h_s": h, "dt_s": dt, "in_dtype_size": in_sz,
-                                          "thr_saturated_steps": thr.n_saturated,
+                                          "thr_saturated_steps": pl.n_saturated,
                                           "sensors": "ideal" if ideal else "realistic", "nav": scn.nav,
                                           "waves": wm is not None})
     if wf_log is not None:
