@@ -250,7 +250,8 @@ class Environment:
         V = np.maximum(V, 0.0)
         self.V_wind = V
         # q_w(t) L^2 = 0.5 rho_a V^2 L^2 (eq. 45)
-        self._qw = (0.5 * coeffs.RHO_AIR * V ** 2 * L ** 2).tolist()
+        self.q_wind = 0.5 * coeffs.RHO_AIR * V ** 2 * L ** 2
+        self._qw = self.q_wind.tolist()
 
         # ---- current: q_c L^2 = 0.5 rho_w Vc^2 L^2 (eq. 45)
         Vc = sea.current_kn * KNOT

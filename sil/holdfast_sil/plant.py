@@ -59,10 +59,9 @@ class CPlant:
             p.wf, p.cf, p.af = env._wf, env._cf, env._af
             p.qc = env._qc
             p.L = env._L
-            p.qw = self._array(env._qw)
-            p.Ex = self._array(env._Ex)
-            p.Ey = self._array(env._Ey)
-            p.En = self._array(env._En)
+            # the arrays behind the Python plant's lists (same values; no list -> array conversion)
+            p.qw = self._array(env.q_wind)
+            p.Ex, p.Ey, p.En = (self._array(env.E_wave[:, c]) for c in range(3))
             lds = [np.asarray(ld, dtype=float) for ld in (env._wind_ld, env._cur_ld, env._dir_ld)]
             if not lds[0].shape == lds[1].shape == lds[2].shape or lds[0].shape[1] != 6:
                 raise ValueError("C plant: direction tables of different shapes")
