@@ -91,8 +91,10 @@ class CPlant:
             p.fault_thr[k] = fl.thruster
             p.fault_factor[k] = fl.factor
         self.n_thr = n
-        self.f = p.f
-        self.alpha = p.alpha
+        # live views of the first n entries (slices of the struct's arrays, not copies): the loop hands them to
+        # the link as thruster feedback, as the Python plant hands its in-place lists
+        self.f = p.f[0:n]
+        self.alpha = p.alpha[0:n]
         self._d = ffi.new("double[3]")
         self._tau = ffi.new("double[3]")
         self._fc = ffi.new("double[]", n)

@@ -102,13 +102,14 @@ def save_run(res: sim.Result, outdir: Path) -> dict[str, Any]:
 
 def build_fingerprint() -> dict[str, str]:
     """What a worker must share with the client for identical results: the holdfast_sil sources and the compiled
-    firmware modules (sha256 over their bytes, in name order)."""
+    firmware modules and the C plant (sha256 over their bytes, in name order; the plant module's absence counts,
+    since a worker without it runs the Python plant: the same bits, but then a different build)."""
     pkg = Path(__file__).resolve().parent
     h_src = hashlib.sha256()
     for p in sorted(pkg.glob("*.py")):
         h_src.update(p.name.encode() + b"\0" + p.read_bytes())
     h_so = hashlib.sha256()
-    for p in sorted(pkg.glob("_hf_core_*.so")):
+    for p in sorted([*pkg.glob("_hf_core_*.so"), *pkg.glob("_hf_plant*.so")]):
         h_so.update(p.name.encode() + b"\0" + p.read_bytes())
     return {"sources": h_src.hexdigest()[:16], "core_modules": h_so.hexdigest()[:16]}
 

@@ -246,13 +246,16 @@ def apply_overrides(cfg: Any, o: dict[str, Any]) -> None:
 
 @pytest.mark.parametrize("variant", ["float", "double"])
 @SETTINGS
-@given(o=cfg_overrides(), steps=st.lists(step_input(), min_size=10, max_size=20))
-def test_step_random_accepted_configurations(variant: str, o: dict[str, Any], steps: list[dict[str, Any]]) -> None:
+@given(o=cfg_overrides(), data=st.data())
+def test_step_random_accepted_configurations(variant: str, o: dict[str, Any], data: st.DataObject) -> None:
     core = load_core(variant)
     lib = core.lib
     ctrl, cfg, st0 = new_ctrl(core, lambda c: apply_overrides(c, o))
     assert st0 in (lib.DP_OK, lib.DP_ERR_INVAL, lib.DP_ERR_RANGE)
     assume(st0 == lib.DP_OK)
+    # the steps are drawn only for an accepted configuration (drawing them costs most of the test's time, and
+    # the float build refuses about 70 % of the drawn configurations)
+    steps = data.draw(st.lists(step_input(), min_size=10, max_size=20), label="steps")
     for d in steps:
         check_step(core, ctrl, fill_in(core, ctrl, d))
 
