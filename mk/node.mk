@@ -3,7 +3,9 @@
 #
 #   make node        build/host-{float,double}/libholdfast_node.a
 #   make test-node   cmocka tests of the node in every variant (float, double, ASan+UBSan)
-#   make fuzz-node   libFuzzer on dp_node_rx_can and dp_node_rx_mavlink, FUZZ_SECONDS each (default 20)
+#   make fuzz-node   libFuzzer on every tests/fuzz/fuzz_*.c target (node CAN, MAVLink, NMEA, parameter store,
+#                    the core's step), FUZZ_SECONDS each (default 15)
+#   make fuzz-long   the long run: FUZZ_RUNS (default 10 million) executions of the CAN, MAVLink and core-step targets
 
 NODE_DIR := firmware/node
 NODE_DBC := $(NODE_DIR)/holdfast.dbc
@@ -63,7 +65,10 @@ test-node: $(addprefix test-node-,$(CORE_VARIANTS))
 
 # ---- fuzzing (clang libFuzzer + ASan + UBSan), float build: the target's arithmetic ----
 FUZZ_CC ?= clang
-FUZZ_SECONDS ?= 20
+FUZZ_SECONDS ?= 15
+# the long campaign (make fuzz-long): executions per target, and the targets it runs
+FUZZ_RUNS ?= 10000000
+FUZZ_LONG_TARGETS ?= fuzz_node_can fuzz_node_mavlink fuzz_core_step
 FUZZ_DIR := $(BUILD)/fuzz
 FUZZ_FLAGS := -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
               -I$(CORE_DIR) -I$(NODE_DIR) $(NODE_INCLUDES)
@@ -82,6 +87,21 @@ fuzz-node: $(addprefix $(FUZZ_DIR)/,$(FUZZ_TARGETS))
 	  $(FUZZ_DIR)/$$f -max_total_time=$(FUZZ_SECONDS) -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
 	    $(FUZZ_DIR)/corpus-$$f 2>$(FUZZ_DIR)/$$f.log || { tail -50 $(FUZZ_DIR)/$$f.log; exit 1; }; \
 	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' $(FUZZ_DIR)/$$f.log; \
+	done
+
+# The documented long run (issue: 10 million executions each for the CAN, MAVLink and core-step targets): the
+# same binaries and corpora as fuzz-node, -runs=FUZZ_RUNS per target, one after the other; prints each target's
+# executions, new units and wall time, and stops at the first finding.
+.PHONY: fuzz-long
+fuzz-long: $(addprefix $(FUZZ_DIR)/,$(FUZZ_LONG_TARGETS))
+	@set -e; for f in $(FUZZ_LONG_TARGETS); do \
+	  mkdir -p $(FUZZ_DIR)/corpus-$$f; \
+	  echo "== fuzz $$f ($(FUZZ_RUNS) executions)"; s=$$(date +%s); \
+	  $(FUZZ_DIR)/$$f -runs=$(FUZZ_RUNS) -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
+	    -artifact_prefix=$(FUZZ_DIR)/ $(FUZZ_DIR)/corpus-$$f 2>$(FUZZ_DIR)/$$f-long.log || \
+	    { tail -50 $(FUZZ_DIR)/$$f-long.log; exit 1; }; \
+	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' $(FUZZ_DIR)/$$f-long.log; \
+	  echo "   $$(( $$(date +%s) - s )) s"; \
 	done
 
 # mk/cross.mk (included before this file) declares the Cortex-M node libraries; their object lists can only be

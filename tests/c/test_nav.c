@@ -600,6 +600,18 @@ static void test_ctrl_modes(void **state)
     in.meas_flags = DP_MEAS_POS;
     in.eta[0] = DP_R(5000.0);
     assert_int_equal(dp_ctrl_step(&ctrl, &in, &out), DP_ERR_RANGE);
+    /* no fresh position: the setpoint is checked against the estimate (an absurd one overflowed e_eta before;
+     * found by tests/fuzz/fuzz_core_step.c), and the refusal is counted, nothing else */
+    {
+        const uint32_t n_rej = ctrl.n_rej_range;
+        in.meas_flags = DP_MEAS_HDG;
+        in.eta_d[0] = DP_R(5.6e37);
+        assert_int_equal(dp_ctrl_step(&ctrl, &in, &out), DP_ERR_RANGE);
+        assert_int_equal(ctrl.n_rej_range, n_rej + 1u);
+        in.eta_d[0] = DP_R(1030.0); /* |20 - 1030| m > pos_err_max_m (1000) against an estimate near 20 m */
+        assert_int_equal(dp_ctrl_step(&ctrl, &in, &out), DP_ERR_RANGE);
+        in.eta_d[0] = DP_R(10.0);
+    }
     /* GNSS back: re-acquired after reacq_n samples; then a sample older than the last fix is out of order */
     in.eta[0] = DP_R(20.0);
     for (j = 0; j < 6; ++j) {
