@@ -123,17 +123,13 @@ class InProcessLink(ControllerLink):
     def _fill(self, eta: Sequence[float], nu: Sequence[float], eta_d: Sequence[float], f_fb: Sequence[float],
               alpha_fb: Sequence[float], avail_mask: int) -> Any:
         ci = self.last_in
-        e = ci.eta
-        e[0], e[1], e[2] = eta[0], eta[1], eta[2]
-        v = ci.nu
-        v[0], v[1], v[2] = nu[0], nu[1], nu[2]
-        d = ci.eta_d
-        d[0], d[1], d[2] = eta_d[0], eta_d[1], eta_d[2]
-        ff = ci.f_fb_N
-        af = ci.alpha_fb_rad
-        for i in range(self.n_thr):
-            ff[i] = f_fb[i]
-            af[i] = alpha_fb[i]
+        # slice assignments: one call per vector (the run loop's per-step cost)
+        ci.eta[0:3] = eta[0], eta[1], eta[2]
+        ci.nu[0:3] = nu[0], nu[1], nu[2]
+        ci.eta_d[0:3] = eta_d[0], eta_d[1], eta_d[2]
+        n = self.n_thr
+        ci.f_fb_N[0:n] = [f_fb[i] for i in range(n)]
+        ci.alpha_fb_rad[0:n] = [alpha_fb[i] for i in range(n)]
         ci.avail_mask = avail_mask
         return ci
 

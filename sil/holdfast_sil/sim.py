@@ -21,6 +21,7 @@ decoded into numpy arrays after the run.
 from __future__ import annotations
 
 import time
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -158,7 +159,7 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
     src_in = ffi.buffer(link.last_in)
     src_out = ffi.buffer(link.last_out)
     ncol = 1 + 3 + 3 + 3 + 3 + 2 * n_thr
-    log = np.zeros((n_steps, ncol))
+    log_rows = array("d")  # one row of ncol per step, appended; numpy (n_steps, ncol) after the run
     status = np.zeros(n_steps, dtype=np.int32)
     cout = link.last_out
 
@@ -255,7 +256,7 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
         else:
             tc = cout.tau_c
             tau0 = (tc[0], tc[1], tc[2])
-        log[k] = (t, *eta, *nu, *dk, *tau0, *pl.f_list(), *pl.alpha_list())
+        log_rows.extend((t, *eta, *nu, *dk, *tau0, *pl.f_list(), *pl.alpha_list()))
         if k == n_steps - 1:
             break
         # n_sub physics steps: tau_T = B(alpha) f held over each (4.2), or tau_c over the period (4.1)
@@ -266,6 +267,7 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
         bar.close()
     wall = time.perf_counter() - t_wall0
 
+    log = np.frombuffer(log_rows, dtype=np.float64).reshape(n_steps, ncol)
     dto = struct_dtype(ffi, "dp_ctrl_out_t")
     outs = np.frombuffer(bytes(buf_out), dtype=dto)
     out = {name: np.array(outs[name], dtype=float) for name in (dto.names or ())}
