@@ -152,9 +152,14 @@ typedef enum {
                                                   acts): its samples are rejected */
 #define DP_NODE_ALARM_NAV_DR       (1u << 12)/**< nav samples are being rejected: dead reckoning on the model
                                                   (up to mon.dr_max_s, then nav stale -> hold -> STANDBY) */
+/* bit 13: another alarm of this round (merged separately) */
+#define DP_NODE_ALARM_EST_STALE    (1u << 14)/**< WAVE_FILTER only: the navigation estimator reports a stale source
+                                                  (DP_NAV_FLAG_POS_STALE / _HDG_STALE, at its stale_pos_s /
+                                                  stale_hdg_s): it predicts on its model; past est_max_us the node
+                                                  holds thrust, then goes to STANDBY (docs/node.md) */
 /* Bits 8+ are not in the CAN status frame's 8-bit ALARMS signal: MAVLink (STATUSTEXT, HEARTBEAT / SYS_STATUS,
  * the node's counters) carries them. */
-#define DP_NODE_ALARM_COUNT        13
+#define DP_NODE_ALARM_COUNT        15
 
 /** Why a thruster is unavailable (dp_node_thr_t.reason), first cause found. */
 typedef enum {
@@ -190,6 +195,11 @@ typedef struct {
                                      in [dt, nav_timeout_us] */
     uint32_t nav_timeout_us;    /**< (param NAV_TMO_MS) nav older than this: STANDBY + alarm; default 2 s;
                                      in [nav_stale_us, 60 s] */
+    uint32_t est_max_us;        /**< WAVE_FILTER only (ctrl.nav.mode): how long the navigation estimator may
+                                     predict on its model alone; nav_stale_us and nav_timeout_us count from
+                                     there (hold thrust, then STANDBY), so a GNSS gap shorter than this is
+                                     bridged in AUTO; default 30 s; in [0, 600 s] (0: no bridging, the MEASURED
+                                     chain). Not a parameter (set by the port's configuration) */
     uint32_t fb_timeout_us;     /**< (param FB_TMO_MS) thruster feedback older than this: unavailable; default
                                      300 ms (3 feedback periods); in [dt, 10 s] */
     uint8_t fb_recover_n;       /**< (param FB_RECOVER_N) consecutive good feedback frames before a thruster that
@@ -362,6 +372,9 @@ typedef struct {
     dp_node_mode_t mode_announced; /**< mode the MAVLink adapter last announced (STATUSTEXT on change) */
     uint32_t avail_prev;        /**< avail_mask of the previous tick (for STATUSTEXT on change) */
     uint8_t nav_invalid;        /**< bit 0: last position message rejected, bit 1: last attitude rejected */
+    uint64_t t_pos_fed_us;      /**< WAVE_FILTER: t_pos_us of the last position handed to the estimator as a
+                                     fresh sample (DP_MEAS_POS); a tick without a newer one flags none */
+    uint64_t t_att_fed_us;      /**< same for the heading (DP_MEAS_HDG) */
 
     /* counters (events, never errors of the call) */
     uint32_t n_time_backwards;  /**< calls refused: t_us earlier than a previous call */

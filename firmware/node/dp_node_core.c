@@ -62,6 +62,9 @@ dp_status_t dp_node_validate_cfg(const dp_node_cfg_t *cfg)
     if (cfg->nav_stale_us < dt_us || cfg->nav_timeout_us < cfg->nav_stale_us || cfg->nav_timeout_us > 60000000u) {
         return DP_ERR_INVAL;
     }
+    if (cfg->est_max_us > 600000000u) {
+        return DP_ERR_INVAL;
+    }
     if (cfg->fb_timeout_us < dt_us || cfg->fb_timeout_us > 10000000u) {
         return DP_ERR_INVAL;
     }
@@ -532,11 +535,28 @@ dp_status_t dp_node_core_init(dp_node_t *self, const dp_node_cfg_t *cfg, uint64_
     return DP_OK;
 }
 
+/** 1: the controller runs the navigation estimator (dp_nav.h, WAVE_FILTER): it gets samples, not a state. */
+static int est_mode(const dp_node_t *self)
+{
+    return self->cfg.ctrl.nav.mode == DP_NAV_MODE_WAVE_FILTER;
+}
+
 static void fill_ctrl_in(const dp_node_t *self, dp_ctrl_in_t *in)
 {
     unsigned i;
     memset(in, 0, sizeof(*in));
     nav_eta_nu(self, in->eta, in->nu);
+    if (est_mode(self)) {
+        /* WAVE_FILTER: flag only the kinds with a sample newer than the one last handed over (dp_ctrl.h
+         * meas_flags); the node's own nu (differenced speeds) is not a velocity sensor and is never flagged.
+         * Lags 0: the node time-stamps a sample when it arrives. */
+        if (self->nav.have_pos && self->nav.t_pos_us != self->t_pos_fed_us) {
+            in->meas_flags |= DP_MEAS_POS;
+        }
+        if (self->nav.have_att && self->nav.t_att_us != self->t_att_fed_us) {
+            in->meas_flags |= DP_MEAS_HDG;
+        }
+    }
     dp_vcopy(in->eta_d, self->sp);
     dp_vcopy(in->eta_d_dot, self->sp_rate);
     for (i = 0u; i < self->cfg.ctrl.alloc.n_thr; ++i) {
@@ -592,6 +612,8 @@ dp_status_t dp_node_set_mode(dp_node_t *self, dp_node_mode_t mode, uint64_t t_us
     if (st != DP_OK) {
         return DP_ERR_STATE;
     }
+    self->t_pos_fed_us = self->nav.t_pos_us; /* the estimator is initialised from these samples */
+    self->t_att_fed_us = self->nav.t_att_us;
     dp_vcopy(self->sp, in.eta);
     dp_vcopy(self->sp_target, in.eta);
     dp_vzero(self->sp_rate);
@@ -746,6 +768,13 @@ static dp_status_t run_auto(dp_node_t *self, uint64_t t_us)
     fill_ctrl_in(self, &in);
     st = dp_ctrl_step(&self->ctrl, &in, &self->out);
     self->ctrl_status = st;
+    if (est_mode(self)) {
+        /* each sample is handed over once, accepted or refused (a refused one must not refuse every tick) */
+        self->t_pos_fed_us = self->nav.t_pos_us;
+        self->t_att_fed_us = self->nav.t_att_us;
+        set_alarm(self, DP_NODE_ALARM_EST_STALE,
+                  (self->out.nav_flags & (DP_NAV_FLAG_POS_STALE | DP_NAV_FLAG_HDG_STALE)) != 0u);
+    }
     if (st == DP_OK || st == DP_ERR_NANINF || st == DP_ERR_RANGE) {
         /* DP_OK: this input's command (events in out.flags); NANINF/RANGE: the core's safe command (held) */
         for (i = 0u; i < self->cfg.ctrl.alloc.n_thr; ++i) {
@@ -797,6 +826,14 @@ dp_status_t dp_node_core_tick(dp_node_t *self, uint64_t t_us)
     /* 2. nav monitor (hook: dead reckoning stands in for rejected samples), nav freshness */
     mon_nav_tick(self, t_us);
     age = dp_node_nav_age_us(self, t_us);
+    if (est_mode(self) && age != UINT64_MAX) {
+        /* WAVE_FILTER: the estimator predicts through a gap (EST_STALE from its stale_pos_s / stale_hdg_s); the
+         * hold / STANDBY chain below starts est_max_us after the last sample */
+        age = (age > self->cfg.est_max_us) ? (age - self->cfg.est_max_us) : 0u;
+        if (self->mode != DP_NODE_MODE_AUTO && dp_node_nav_fresh(self, t_us)) {
+            self->alarms &= ~DP_NODE_ALARM_EST_STALE; /* STANDBY: cleared once nav is fresh again */
+        }
+    }
     if (age <= self->cfg.nav_stale_us) {
         self->alarms &= ~(DP_NODE_ALARM_NAV_STALE | DP_NODE_ALARM_NAV_TIMEOUT);
     } else {

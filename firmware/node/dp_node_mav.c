@@ -508,7 +508,8 @@ static const char *const k_alarm_text[DP_NODE_ALARM_COUNT] = {
     "nav stale: holding thrust", "nav timeout: standby", "nav input rejected", "thruster lost",
     "no thruster available", "control input rejected", "thrust saturated", "unsigned write refused",
     "parameter store fault", "thruster monitor: fault latched", "nav jump rejected", "nav frozen",
-    "nav dead reckoning",
+    "nav dead reckoning", "reserved",
+    "nav estimator stale: predicting",
 };
 /* severity by meaning (docs/gcs.md): CRITICAL = DP has stopped or cannot hold (nav timeout -> standby, no
  * thruster); ERROR = DP holds on a degraded basis (control input refused: safe command held); WARNING = degraded
@@ -518,6 +519,7 @@ static const dp_node_severity_t k_alarm_sev[DP_NODE_ALARM_COUNT] = {
     DP_NODE_SEV_WARNING, DP_NODE_SEV_CRITICAL, DP_NODE_SEV_WARNING, DP_NODE_SEV_WARNING,
     DP_NODE_SEV_CRITICAL, DP_NODE_SEV_ERROR, DP_NODE_SEV_WARNING, DP_NODE_SEV_WARNING,
     DP_NODE_SEV_CRITICAL, DP_NODE_SEV_ERROR, DP_NODE_SEV_WARNING, DP_NODE_SEV_ERROR,
+    DP_NODE_SEV_WARNING, DP_NODE_SEV_WARNING,
     DP_NODE_SEV_WARNING,
 };
 static const char *const k_reason_text[] = {"ok", "never seen", "timeout", "fault", "local control",

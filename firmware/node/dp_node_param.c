@@ -458,6 +458,7 @@ void dp_node_default_cfg(dp_node_cfg_t *cfg)
     dp_ctrl_default_cfg(&cfg->ctrl);
     cfg->nav_stale_us = 300000u;
     cfg->nav_timeout_us = 2000000u;
+    cfg->est_max_us = 30000000u;
     cfg->fb_timeout_us = 300000u;
     cfg->fb_recover_n = 5u;
     cfg->cnt_max_delta = 3u;

@@ -1,0 +1,241 @@
+/* Black-box tests of the node with the navigation estimator (ctrl.nav.mode = WAVE_FILTER, dp_nav.h): fresh samples
+ * flagged once (meas_flags), the estimator's staleness as the EST_STALE alarm with its STATUSTEXT, a GNSS gap
+ * bridged in AUTO, and past est_max_us the hold -> STANDBY chain (docs/node.md "The navigation estimator in the
+ * node"). Nav goes in as MAVLink bytes, as from a GNSS/compass gateway. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <math.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "dp_node.h"
+#include "node_support.h"
+#include "common/mavlink.h"
+
+#define DT_US 100000u
+
+static dp_node_t g_node; /* static, as on the target */
+
+static void send(dp_node_t *n, const mavlink_message_t *msg, uint64_t t_us)
+{
+    uint8_t buf[MAVLINK_MAX_PACKET_LEN];
+    const uint16_t len = mavlink_msg_to_send_buffer(buf, msg);
+    (void)dp_node_rx_mavlink(n, buf, len, t_us);
+}
+
+/* One GNSS fix (GLOBAL_POSITION_INT) and/or one heading (ATTITUDE) from sysid 42 at t_us. */
+static void nav_in(dp_node_t *n, int pos, int att, uint64_t t_us)
+{
+    mavlink_message_t msg;
+    mavlink_status_t st;
+    memset(&st, 0, sizeof(st));
+    if (pos) {
+        mavlink_msg_global_position_int_pack_status(42, 220, &st, &msg, (uint32_t)(t_us / 1000), TS_LAT0, TS_LON0,
+                                                    0, 0, 0, 0, 0, 0);
+        send(n, &msg, t_us);
+    }
+    if (att) {
+        mavlink_msg_attitude_pack_status(42, 220, &st, &msg, (uint32_t)(t_us / 1000), 0, 0, 0.3f, 0, 0, 0);
+        send(n, &msg, t_us);
+    }
+}
+
+/* STATUSTEXTs queued since the last call: 1 if one equals want. */
+static int statustext_seen(dp_node_t *n, const char *want)
+{
+    uint8_t buf[DP_NODE_MAV_TXBUF_LEN];
+    dp_can_frame_t fr[DP_NODE_CAN_TXQ_LEN];
+    mavlink_message_t msg;
+    mavlink_status_t st;
+    int found = 0;
+    size_t len;
+    memset(&st, 0, sizeof(st));
+    while (dp_node_tx_can(n, fr, DP_NODE_CAN_TXQ_LEN) > 0) {
+    }
+    while ((len = dp_node_tx_mavlink(n, buf, sizeof(buf))) > 0) {
+        for (size_t k = 0; k < len; ++k) {
+            if (mavlink_parse_char(MAVLINK_COMM_1, buf[k], &msg, &st) && msg.msgid == MAVLINK_MSG_ID_STATUSTEXT) {
+                char text[51] = {0};
+                mavlink_msg_statustext_get_text(&msg, text);
+                if (strcmp(text, want) == 0) {
+                    found = 1;
+                }
+            }
+        }
+    }
+    return found;
+}
+
+/* A node in WAVE_FILTER mode with est_max_us, engaged in AUTO after 1 s of 10 Hz nav; returns the time reached. */
+static uint64_t engaged(dp_node_t **out, uint32_t est_max_us)
+{
+    dp_node_cfg_t cfg;
+    uint64_t t = 1000u;
+    dp_node_default_cfg(&cfg);
+    cfg.ctrl.nav.mode = DP_NAV_MODE_WAVE_FILTER;
+    cfg.est_max_us = est_max_us;
+    assert_int_equal(dp_node_init(&g_node, &cfg, t), DP_OK);
+    dp_node_t *n = &g_node;
+    for (unsigned k = 0; k < 10; ++k) {
+        t += DT_US;
+        nav_in(n, 1, 1, t);
+        ts_fb_all(n, (uint8_t)k, NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+    }
+    assert_int_equal(dp_node_set_mode(n, DP_NODE_MODE_AUTO, t), DP_OK);
+    assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
+    (void)statustext_seen(n, "");
+    *out = n;
+    return t;
+}
+
+static void test_est_max_range_checked(void **state)
+{
+    (void)state;
+    dp_node_cfg_t cfg;
+    dp_node_default_cfg(&cfg);
+    assert_int_equal(cfg.est_max_us, 30000000u);
+    cfg.est_max_us = 600000001u;
+    assert_int_equal(dp_node_init(&g_node, &cfg, 1000u), DP_ERR_INVAL);
+    cfg.est_max_us = 600000000u;
+    assert_int_equal(dp_node_init(&g_node, &cfg, 1000u), DP_OK);
+}
+
+/* Each sample reaches the estimator once: a 1 Hz fix is accepted once per second, not on every 10 Hz tick. */
+static void test_fresh_samples_flagged_once(void **state)
+{
+    (void)state;
+    dp_node_t *n;
+    uint64_t t = engaged(&n, 30000000u);
+    const uint32_t pos0 = n->ctrl.nav.n_accepted[DP_NAV_POS];
+    const uint32_t hdg0 = n->ctrl.nav.n_accepted[DP_NAV_HDG];
+    for (unsigned k = 1; k <= 50; ++k) {
+        t += DT_US;
+        nav_in(n, (k % 10u) == 0u, 1, t);
+        ts_fb_all(n, (uint8_t)(10 + k), NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+        assert_int_equal(n->ctrl_status, DP_OK);
+    }
+    assert_int_equal(n->ctrl.nav.n_accepted[DP_NAV_POS] - pos0, 5u);
+    /* every 10 Hz heading used (one may be held back by the estimator's re-acquisition right after engage) */
+    assert_in_range(n->ctrl.nav.n_accepted[DP_NAV_HDG] - hdg0, 49u, 50u);
+    assert_false(n->alarms & DP_NODE_ALARM_EST_STALE);
+    assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
+}
+
+/* A 10 s GNSS gap (heading live): EST_STALE at the estimator's stale_pos_s (2 s), with its STATUSTEXT; AUTO and
+ * the controller keep running on the prediction (no hold); the alarm clears after the re-acquisition. */
+static void test_gnss_gap_alarm_and_bridge(void **state)
+{
+    (void)state;
+    dp_node_t *n;
+    uint64_t t = engaged(&n, 30000000u);
+    const uint64_t t_last_fix = t;
+    const uint32_t held0 = n->n_nav_stale_ticks;
+    unsigned k;
+    int texted = 0;
+    uint64_t t_raised = 0u;
+    for (k = 1; k <= 100; ++k) { /* 10 s without a fix */
+        t += DT_US;
+        nav_in(n, 0, 1, t);
+        ts_fb_all(n, (uint8_t)(10 + k), NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+        assert_int_equal(n->ctrl_status, DP_OK);
+        assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
+        if ((n->alarms & DP_NODE_ALARM_EST_STALE) && t_raised == 0u) {
+            t_raised = t;
+        }
+        texted |= statustext_seen(n, "nav estimator stale: predicting");
+    }
+    /* raised at the first step whose fix age exceeds stale_pos_s = 2 s */
+    assert_true(t_raised > t_last_fix + 2000000u);
+    assert_true(t_raised <= t_last_fix + 2000000u + 2u * DT_US);
+    assert_true(texted);
+    assert_int_equal(n->n_nav_stale_ticks, held0); /* never held: the estimator bridged the gap */
+    assert_false(n->alarms & (DP_NODE_ALARM_NAV_STALE | DP_NODE_ALARM_NAV_TIMEOUT | DP_NODE_ALARM_CTRL_REJECT));
+    /* fixes again at 1 Hz: cleared once re-acquired (reacq_n = 3 in-gate fixes) */
+    int cleared = 0;
+    for (k = 1; k <= 50; ++k) {
+        t += DT_US;
+        nav_in(n, (k % 10u) == 0u, 1, t);
+        ts_fb_all(n, (uint8_t)(k + 3u), NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+        cleared |= statustext_seen(n, "cleared: nav estimator stale: predicting");
+    }
+    assert_false(n->alarms & DP_NODE_ALARM_EST_STALE);
+    assert_true(cleared);
+    assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
+}
+
+/* Past est_max_us the node's nav chain takes over: hold thrust after nav_stale_us more, STANDBY after
+ * nav_timeout_us more (defaults 0.3 s, 2 s). est_max_us = 3 s here. */
+static void test_gap_past_limit_holds_then_standby(void **state)
+{
+    (void)state;
+    dp_node_t *n;
+    uint64_t t = engaged(&n, 3000000u);
+    const uint64_t t0 = t;
+    const uint32_t held0 = n->n_nav_stale_ticks;
+    uint64_t t_hold = 0u, t_standby = 0u;
+    int texted = 0;
+    for (unsigned k = 1; k <= 80 && t_standby == 0u; ++k) {
+        t += DT_US;
+        nav_in(n, 0, 1, t);
+        ts_fb_all(n, (uint8_t)(10 + k), NULL, NULL, t);
+        (void)dp_node_tick(n, t);
+        texted |= statustext_seen(n, "nav timeout: standby");
+        if (t_hold == 0u && n->n_nav_stale_ticks > held0) {
+            t_hold = t;
+            assert_true(n->alarms & DP_NODE_ALARM_NAV_STALE);
+            assert_true(n->alarms & DP_NODE_ALARM_EST_STALE);
+        }
+        if (n->mode == DP_NODE_MODE_STANDBY) {
+            t_standby = t;
+        }
+    }
+    /* nav age counts from the older of the two sources: the last fix at t0 */
+    assert_true(t_hold > t0 + 3000000u + 300000u && t_hold <= t0 + 3000000u + 300000u + DT_US);
+    assert_true(t_standby > t0 + 3000000u + 2000000u && t_standby <= t0 + 3000000u + 2000000u + DT_US);
+    assert_true(n->alarms & DP_NODE_ALARM_NAV_TIMEOUT);
+    assert_true(texted);
+    /* fresh nav in STANDBY clears both */
+    t += DT_US;
+    nav_in(n, 1, 1, t);
+    (void)dp_node_tick(n, t);
+    assert_false(n->alarms & (DP_NODE_ALARM_EST_STALE | DP_NODE_ALARM_NAV_TIMEOUT));
+    assert_int_equal(n->mode, DP_NODE_MODE_STANDBY);
+}
+
+/* est_max_us = 0: no bridging, the MEASURED chain (hold at 0.3 s, STANDBY at 2 s after the last fix). */
+static void test_no_bridge_is_the_measured_chain(void **state)
+{
+    (void)state;
+    dp_node_t *n;
+    uint64_t t = engaged(&n, 0u);
+    const uint64_t t0 = t;
+    uint64_t t_standby = 0u;
+    for (unsigned k = 1; k <= 40 && t_standby == 0u; ++k) {
+        t += DT_US;
+        nav_in(n, 0, 1, t);
+        ts_fb_all(n, (uint8_t)(10 + k), NULL, NULL, t);
+        (void)dp_node_tick(n, t);
+        if (n->mode == DP_NODE_MODE_STANDBY) {
+            t_standby = t;
+        }
+    }
+    assert_true(t_standby > t0 + 2000000u && t_standby <= t0 + 2000000u + DT_US);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_est_max_range_checked),
+        cmocka_unit_test(test_fresh_samples_flagged_once),
+        cmocka_unit_test(test_gnss_gap_alarm_and_bridge),
+        cmocka_unit_test(test_gap_past_limit_holds_then_standby),
+        cmocka_unit_test(test_no_bridge_is_the_measured_chain),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
