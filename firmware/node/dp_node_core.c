@@ -541,6 +541,19 @@ static int est_mode(const dp_node_t *self)
     return self->cfg.ctrl.nav.mode == DP_NAV_MODE_WAVE_FILTER;
 }
 
+/** WAVE_FILTER engage: position and heading no older than the estimator's own stale_pos_s / stale_hdg_s (a 1 Hz
+ *  GNSS is never within nav_stale_us all the time; the estimator is initialised from these samples). */
+static int est_fresh(const dp_node_t *self, uint64_t t_us)
+{
+    const dp_real_t us = DP_R(1e6);
+    if (!self->nav.have_pos || !self->nav.have_att || !self->datum_valid || t_us < self->nav.t_pos_us ||
+        t_us < self->nav.t_att_us) {
+        return 0;
+    }
+    return ((dp_real_t)(t_us - self->nav.t_pos_us) <= self->cfg.ctrl.nav.stale_pos_s * us) &&
+           ((dp_real_t)(t_us - self->nav.t_att_us) <= self->cfg.ctrl.nav.stale_hdg_s * us);
+}
+
 static void fill_ctrl_in(const dp_node_t *self, dp_ctrl_in_t *in)
 {
     unsigned i;
@@ -635,7 +648,7 @@ dp_node_engage_t dp_node_engage_check(const dp_node_t *self, uint64_t t_us)
     if (!self->datum_valid) {
         return DP_NODE_ENGAGE_NO_DATUM;
     }
-    if (!dp_node_nav_fresh(self, t_us)) {
+    if (!(est_mode(self) ? est_fresh(self, t_us) : dp_node_nav_fresh(self, t_us))) {
         return DP_NODE_ENGAGE_NO_NAV;
     }
     if (self->avail_mask == 0u) {

@@ -228,6 +228,38 @@ static void test_no_bridge_is_the_measured_chain(void **state)
     assert_true(t_standby > t0 + 2000000u && t_standby <= t0 + 2000000u + DT_US);
 }
 
+/* Engage in WAVE_FILTER: a fix up to stale_pos_s (2 s) old is enough (a 1 Hz GNSS is older than nav_stale_us most
+ * of the time); an older one is refused. */
+static void test_engage_with_a_1hz_fix(void **state)
+{
+    (void)state;
+    dp_node_cfg_t cfg;
+    uint64_t t = 1000u;
+    dp_node_default_cfg(&cfg);
+    cfg.ctrl.nav.mode = DP_NAV_MODE_WAVE_FILTER;
+    assert_int_equal(dp_node_init(&g_node, &cfg, t), DP_OK);
+    dp_node_t *n = &g_node;
+    for (unsigned k = 0; k < 9; ++k) {
+        t += DT_US;
+        nav_in(n, k == 0u, 1, t); /* the only fix at the first tick */
+        ts_fb_all(n, (uint8_t)k, NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+    }
+    assert_int_equal(dp_node_engage_check(n, t), DP_NODE_ENGAGE_OK); /* fix 0.8 s old */
+    for (unsigned k = 9; k < 30; ++k) {
+        t += DT_US;
+        nav_in(n, 0, 1, t);
+        ts_fb_all(n, (uint8_t)k, NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+    }
+    assert_int_equal(dp_node_engage_check(n, t), DP_NODE_ENGAGE_NO_NAV); /* 2.9 s old */
+    assert_int_equal(dp_node_set_mode(n, DP_NODE_MODE_AUTO, t), DP_ERR_STATE);
+    t += DT_US;
+    nav_in(n, 1, 1, t);
+    assert_int_equal(dp_node_set_mode(n, DP_NODE_MODE_AUTO, t), DP_OK);
+    assert_int_equal(n->ctrl.nav.n_accepted[DP_NAV_POS], 1u); /* initialised from the latest fix */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -236,6 +268,7 @@ int main(void)
         cmocka_unit_test(test_gnss_gap_alarm_and_bridge),
         cmocka_unit_test(test_gap_past_limit_holds_then_standby),
         cmocka_unit_test(test_no_bridge_is_the_measured_chain),
+        cmocka_unit_test(test_engage_with_a_1hz_fix),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
