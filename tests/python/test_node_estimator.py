@@ -15,11 +15,10 @@ from typing import Any
 import cantools
 import numpy as np
 import pytest
-from pymavlink.dialects.v20 import common as mavlink2
-
 from holdfast_sil import sim
 from holdfast_sil.config import fill_cffi
 from holdfast_sil.scenario import load_scenario
+from pymavlink.dialects.v20 import common as mavlink2
 
 REPO = Path(__file__).resolve().parents[2]
 DBC = REPO / "firmware" / "node" / "holdfast.dbc"
@@ -53,7 +52,7 @@ def test_node_alarms_and_bridges_the_scenarios_gnss_dropout() -> None:
     inp = r.info["inputs"]
     flags = np.asarray(inp["meas_flags"], dtype=np.uint32)
     eta = np.asarray(inp["eta"], dtype=float)
-    db = cantools.database.load_file(str(DBC))
+    db: Any = cantools.database.load_file(str(DBC))
     ffi, lib = mod.ffi, mod.lib
     cfg = ffi.new("dp_node_cfg_t *")
     lib.dp_node_default_cfg(cfg)
