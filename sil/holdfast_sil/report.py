@@ -659,6 +659,8 @@ def seagoing_verdicts(base: str, cols: dict[str, Any]) -> list[str]:
                    f"{ratio:.3g} of the raw-fed run's (goal <= {GOAL_BAND_RATIO:g}: "
                    f"{'met' if ratio <= GOAL_BAND_RATIO else 'NOT met'}), azimuth travel "
                    f"{'no higher than' if az_ok else 'HIGHER than'} with ideal sensors.")
+        out.append("- Where the gaps come from, run by run (the metric, the wave model, the law and the ADO on an "
+                   "estimated velocity, the allocator): docs/nav.md \"Where the remaining gaps come from\".")
     if e is not None and e.get("event"):
         ev = e["event"]
         out.append(f"- Event through the estimator: max LF radius {ev['max_radius_event_m']:.3g} m in "
