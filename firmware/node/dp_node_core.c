@@ -843,7 +843,7 @@ dp_status_t dp_node_core_tick(dp_node_t *self, uint64_t t_us)
         /* WAVE_FILTER: the estimator predicts through a gap (EST_STALE from its stale_pos_s / stale_hdg_s); the
          * hold / STANDBY chain below starts est_max_us after the last sample */
         age = (age > self->cfg.est_max_us) ? (age - self->cfg.est_max_us) : 0u;
-        if (self->mode != DP_NODE_MODE_AUTO && dp_node_nav_fresh(self, t_us)) {
+        if (self->mode != DP_NODE_MODE_AUTO && est_fresh(self, t_us)) {
             self->alarms &= ~DP_NODE_ALARM_EST_STALE; /* STANDBY: cleared once nav is fresh again */
         }
     }
