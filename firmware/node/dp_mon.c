@@ -281,6 +281,15 @@ void dp_mon_nav_set_active(dp_mon_t *self, int on)
     self->nav_active = on ? 1u : 0u;
 }
 
+void dp_mon_nav_follow(dp_mon_t *self, const dp_mon_t *lead)
+{
+    if (self == NULL || lead == NULL || !self->initialised) {
+        return;
+    }
+    self->cfg = lead->cfg;
+    self->thrust_acts = lead->thrust_acts;
+}
+
 int dp_mon_dr_valid(const dp_mon_t *self, const dp_mon_src_t *src, uint64_t t_us)
 {
     if (self == NULL || src == NULL || !src->have || !src->rejecting) {
@@ -367,7 +376,8 @@ dp_mon_nav_verdict_t dp_mon_nav_pos(dp_mon_t *self, dp_real_t x_m, dp_real_t y_m
     dx = x_m - self->eta_dr[0];
     dy = y_m - self->eta_dr[1];
     if (frozen_test(self, s, raw, 4u, t_us, s->t_acc_us,
-                    self->att.frozen || DP_SQRT(dx * dx + dy * dy) > self->cfg.freeze_dx_m, self->cfg.freeze_long_s)) {
+                    self->att.frozen || DP_SQRT(dx * dx + dy * dy) > self->cfg.freeze_dx_m || self->peer_live,
+                    self->cfg.freeze_long_s)) {
         return reject(s, DP_MON_NAV_FROZEN);
     }
     a = age_s(t_us, s->t_acc_us);

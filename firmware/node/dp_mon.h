@@ -29,7 +29,8 @@
  *     heading likewise with yaw_gate + yaw_gate_rate a;
  *   frozen: every field of the sample (lat, lon, vn, ve / yaw, yaw rate) identical while thrust acts (sum |f_fb| of
  *     the available thrusters >= freeze_f_N): attitude after freeze_s; position after freeze_s when the attitude is
- *     frozen too or the reckoning has left the repeated fix by freeze_dx_m, else after freeze_long_s; a frozen
+ *     frozen too, the reckoning has left the repeated fix by freeze_dx_m or another nav source moved (peer_live),
+ *     else after freeze_long_s; a frozen
  *     source's samples are rejected until one differs;
  *   dead reckoning stands in for rejected samples for up to dr_max_s; after that the node lets nav go stale
  *     (hold thrust) and time out (STANDBY), and the monitor re-anchors on the next well-formed sample.
@@ -150,6 +151,11 @@ typedef struct {
     uint8_t nav_active;        /**< 1: samples are judged (the node: in AUTO); 0: every sample is accepted and
                                     re-anchors the reckoning (dp_mon_nav_set_active) */
     uint32_t n_dr_ticks;       /**< ticks with a source rejecting (the reckoning runs on the model alone) */
+    uint8_t peer_live;         /**< set by the caller before dp_mon_nav_pos when the node has another nav source:
+                                    1 when another source in use has delivered a position different from its
+                                    previous one since this source's last distinct accepted position; a run of
+                                    identical positions is then frozen after freeze_s (the cross-check of two
+                                    references). 0 with one source (the default) */
     int initialised;
 } dp_mon_t;
 
@@ -205,6 +211,10 @@ void dp_mon_nav_tick(dp_mon_t *self, const dp_model_t *model, const dp_vec3_t ta
 /** Judge nav samples (on = 1, the node does so in AUTO) or follow the stream (0: every sample accepted, frozen runs
  *  and rejections cleared). */
 void dp_mon_nav_set_active(dp_mon_t *self, int on);
+
+/** A nav-only monitor of a further nav source (dp_node_navsel.h) follows the node's main monitor: its
+ *  configuration and the "thrust acts" verdict of the thruster step. Pure copy; NULL is ignored. */
+void dp_mon_nav_follow(dp_mon_t *self, const dp_mon_t *lead);
 
 /** 1 while the source's samples are being rejected and its dead reckoning may stand in for them at t_us (age of
  *  the last accepted sample <= dr_max_s). */

@@ -36,6 +36,7 @@
 #include "dp_types.h"
 #include "dp_ctrl.h"
 #include "dp_mon.h"
+#include "dp_node_navsel.h"
 
 /* ---------------------------------------------------------------------------------------------------------------- */
 /* Compile-time sizes                                                                                                */
@@ -152,9 +153,13 @@ typedef enum {
                                                   acts): its samples are rejected */
 #define DP_NODE_ALARM_NAV_DR       (1u << 12)/**< nav samples are being rejected: dead reckoning on the model
                                                   (up to mon.dr_max_s, then nav stale -> hold -> STANDBY) */
+/* bits 13 and 14: taken by other changes of this round (the lead's merge fills them in) */
+#define DP_NODE_ALARM_NAV_DISAGREE (1u << 15)/**< two nav sources (dp_node_navsel.h) disagree beyond NAV_DIS_M /
+                                                  NAV_DIS_YAW, or a usable source is held out of the blend because
+                                                  it disagrees with the output */
 /* Bits 8+ are not in the CAN status frame's 8-bit ALARMS signal: MAVLink (STATUSTEXT, HEARTBEAT / SYS_STATUS,
  * the node's counters) carries them. */
-#define DP_NODE_ALARM_COUNT        13
+#define DP_NODE_ALARM_COUNT        16
 
 /** Why a thruster is unavailable (dp_node_thr_t.reason), first cause found. */
 typedef enum {
@@ -208,6 +213,9 @@ typedef struct {
     uint8_t nav_sysid;          /**< (param NAV_SYSID) accept nav only from this system id; 0: from any (default 0) */
     uint8_t nav_compid;         /**< (param NAV_COMPID) accept nav only from this component id; 0: from any
                                      (default 0). With nav_sysid: the bound nav source */
+    uint8_t nav2_compid;        /**< (param NAV2_COMPID) component id of a second nav source B of system nav_sysid
+                                     (dp_node_navsel.h): 0 = none (default: one source, behaviour unchanged);
+                                     else != nav_compid. Structural (STANDBY only) */
     uint8_t sign_nav;           /**< (param SIGN_NAV) 1: nav (GLOBAL_POSITION_INT, ATTITUDE) must be signed, an
                                      unsigned fix is refused and counted (n_nav_unsigned); needs sign_require = 1.
                                      With sign_require = 1 the datum is never taken from an unsigned fix, whatever
@@ -243,6 +251,8 @@ typedef struct {
                                      non-critical alarm (a change inside it is announced when it ends, if it still
                                      holds); default 30 s; in [0, 600 s] */
     dp_mon_cfg_t mon;           /**< (params MON_*) thruster and nav monitors, dp_mon.h; checked by dp_mon_check_cfg */
+    dp_navsel_cfg_t navsel;     /**< (params NAV_DIS_M, NAV_DIS_YAW, NAV_RAMP, NAV_YRAMP) selection of two nav
+                                     sources, dp_node_navsel.h; used only when nav2_compid != 0 */
     uint8_t mon_reset_mask;     /**< (param MON_RESET) an action, not a setting: writing a thruster bit mask k (bit i:
                                      thruster i + 1) runs dp_node_mon_reset(node, k), the operator reset over
                                      MAVLink (signed when SIGN_REQUIRE); always reads 0 */
@@ -407,6 +417,7 @@ typedef struct {
                                      (also in n_auth_refused) */
 
     dp_mon_t mon;               /**< thruster and nav monitors (dp_mon.h), fed every tick */
+    dp_navsel_t navsel;         /**< further nav sources and their selection (dp_node_navsel.h; nav2_compid) */
 } dp_node_t;
 
 /* ---------------------------------------------------------------------------------------------------------------- */

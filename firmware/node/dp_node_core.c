@@ -104,6 +104,9 @@ dp_status_t dp_node_validate_cfg(const dp_node_cfg_t *cfg)
     if (dp_mon_check_cfg(&cfg->mon) != DP_OK) { /* monitors (dp_mon.h) */
         return DP_ERR_INVAL;
     }
+    if (dp_node_navsel_check_cfg(cfg) != DP_OK) { /* a second nav source (dp_node_navsel.h) */
+        return DP_ERR_INVAL;
+    }
     return DP_OK;
 }
 
@@ -269,6 +272,10 @@ static void mon_nav_tick(dp_node_t *self, uint64_t t_us)
     dp_mon_t *m = &self->mon;
     const int dr_pos = self->nav.have_pos && dp_mon_dr_valid(m, &m->pos, t_us);
     const int dr_att = self->nav.have_att && dp_mon_dr_valid(m, &m->att, t_us);
+    if (dp_node_navsel_count(self) > 1u) {
+        dp_node_navsel_tick(self, t_us); /* two sources: their monitors and the selection */
+        return;
+    }
     if (dr_pos) {
         dp_vec3_t v_ned;
         dp_rot_mul(v_ned, m->eta_dr[2], m->nu_dr);
@@ -333,6 +340,12 @@ dp_status_t dp_node_mon_reset(dp_node_t *self, uint32_t thr_mask)
 dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7, dp_real_t vn_m_s,
                                  dp_real_t ve_m_s, uint64_t t_us)
 {
+    return dp_node_nav_position_src(self, 0u, lat_e7, lon_e7, vn_m_s, ve_m_s, t_us);
+}
+
+dp_status_t dp_node_nav_position_src(dp_node_t *self, unsigned k, int32_t lat_e7, int32_t lon_e7, dp_real_t vn_m_s,
+                                     dp_real_t ve_m_s, uint64_t t_us)
+{
     dp_real_t x;
     dp_real_t y;
     const dp_real_t vmax = self->cfg.ctrl.limits.speed_max_m_s;
@@ -365,6 +378,14 @@ dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7
         nav_invalid(self, 1u, 1);
         return DP_ERR_RANGE;
     }
+    if (dp_node_navsel_count(self) > 1u) { /* two sources: that source's monitor, then the selection */
+        const dp_status_t st = dp_node_navsel_pos(self, k, x, y, vn_m_s, ve_m_s, lat_e7, lon_e7, t_us);
+        if (st == DP_OK) {
+            dp_count(&self->n_nav_ok);
+            nav_invalid(self, 1u, 0);
+        }
+        return st;
+    }
     if (mon_nav_pos(self, x, y, vn_m_s, ve_m_s, lat_e7, lon_e7, t_us) != DP_OK) { /* monitor hook */
         return DP_ERR_RANGE;
     }
@@ -384,6 +405,12 @@ dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7
 
 dp_status_t dp_node_nav_attitude(dp_node_t *self, dp_real_t yaw_rad, dp_real_t yawspeed_rad_s, uint64_t t_us)
 {
+    return dp_node_nav_attitude_src(self, 0u, yaw_rad, yawspeed_rad_s, t_us);
+}
+
+dp_status_t dp_node_nav_attitude_src(dp_node_t *self, unsigned k, dp_real_t yaw_rad, dp_real_t yawspeed_rad_s,
+                                     uint64_t t_us)
+{
     if (!dp_isfinite(yaw_rad) || !dp_isfinite(yawspeed_rad_s)) {
         dp_count(&self->n_nav_rejected);
         nav_invalid(self, 2u, 1);
@@ -393,6 +420,14 @@ dp_status_t dp_node_nav_attitude(dp_node_t *self, dp_real_t yaw_rad, dp_real_t y
         dp_count(&self->n_nav_rejected);
         nav_invalid(self, 2u, 1);
         return DP_ERR_RANGE;
+    }
+    if (dp_node_navsel_count(self) > 1u) {
+        const dp_status_t st = dp_node_navsel_att(self, k, yaw_rad, yawspeed_rad_s, t_us);
+        if (st == DP_OK) {
+            dp_count(&self->n_nav_ok);
+            nav_invalid(self, 2u, 0);
+        }
+        return st;
     }
     if (mon_nav_att(self, yaw_rad, yawspeed_rad_s, t_us) != DP_OK) { /* monitor hook */
         return DP_ERR_RANGE;
@@ -516,6 +551,7 @@ dp_status_t dp_node_core_init(dp_node_t *self, const dp_node_cfg_t *cfg, uint64_
         memset(self, 0, sizeof(*self));
         return st;
     }
+    dp_node_navsel_init(self);
     self->mode = DP_NODE_MODE_STANDBY;
     self->t_last_us = t_us;
     self->t_init_us = t_us;

@@ -509,6 +509,8 @@ static const char *const k_alarm_text[DP_NODE_ALARM_COUNT] = {
     "no thruster available", "control input rejected", "thrust saturated", "unsigned write refused",
     "parameter store fault", "thruster monitor: fault latched", "nav jump rejected", "nav frozen",
     "nav dead reckoning",
+    "(bit 13)", "(bit 14)", /* bits 13 and 14: other changes of this round (the lead's merge fills them in) */
+    "nav sources disagree",
 };
 /* severity by meaning (docs/gcs.md): CRITICAL = DP has stopped or cannot hold (nav timeout -> standby, no
  * thruster); ERROR = DP holds on a degraded basis (control input refused: safe command held); WARNING = degraded
@@ -518,6 +520,8 @@ static const dp_node_severity_t k_alarm_sev[DP_NODE_ALARM_COUNT] = {
     DP_NODE_SEV_WARNING, DP_NODE_SEV_CRITICAL, DP_NODE_SEV_WARNING, DP_NODE_SEV_WARNING,
     DP_NODE_SEV_CRITICAL, DP_NODE_SEV_ERROR, DP_NODE_SEV_WARNING, DP_NODE_SEV_WARNING,
     DP_NODE_SEV_CRITICAL, DP_NODE_SEV_ERROR, DP_NODE_SEV_WARNING, DP_NODE_SEV_ERROR,
+    DP_NODE_SEV_WARNING,
+    DP_NODE_SEV_WARNING, DP_NODE_SEV_WARNING, /* bits 13, 14: see k_alarm_text */
     DP_NODE_SEV_WARNING,
 };
 static const char *const k_reason_text[] = {"ok", "never seen", "timeout", "fault", "local control",
@@ -554,6 +558,34 @@ static int raise_held_back(const dp_node_t *self, unsigned b)
         return 0;
     }
     return (self->t_last_us - t_last) < self->cfg.alarm_repeat_us;
+}
+
+/* Per-source conditions of two nav sources (dp_node_navsel.h), named: "nav A frozen", "nav B in use", ... */
+static const char *const k_navsrc_on[4] = {"frozen", "jump rejected", "out of use", "disagrees"};
+static const char *const k_navsrc_off[4] = {"no longer frozen", "jump cleared", "in use", "agrees"};
+
+static void announce_nav_sources(dp_node_t *self)
+{
+    unsigned k;
+    unsigned b;
+    for (k = 0u; k < DP_NAVSEL_MAX; ++k) {
+        dp_navsel_src_t *s = &self->navsel.src[k];
+        const uint8_t changed = (uint8_t)(s->flags ^ s->flags_announced);
+        for (b = 0u; b < 4u; ++b) {
+            if (changed & (1u << b)) {
+                char text[64];
+                size_t n = 0u;
+                const char name[2] = {(char)('A' + k), '\0'};
+                const int on = (s->flags & (1u << b)) != 0u;
+                put_str(text, sizeof(text), &n, "nav ");
+                put_str(text, sizeof(text), &n, name);
+                put_str(text, sizeof(text), &n, " ");
+                put_str(text, sizeof(text), &n, on ? k_navsrc_on[b] : k_navsrc_off[b]);
+                dp_node_mav_statustext(self, on ? DP_NODE_SEV_WARNING : DP_NODE_SEV_INFO, text);
+            }
+        }
+        s->flags_announced = s->flags;
+    }
 }
 
 static void announce_alarms(dp_node_t *self)
@@ -602,6 +634,7 @@ static void announce_alarms(dp_node_t *self)
     self->alarms_prev = self->alarms & ~pending;
     self->alarms_announced = self->alarms_prev;
     self->avail_prev = self->avail_mask;
+    announce_nav_sources(self);
 }
 
 void dp_node_mav_announce(dp_node_t *self)
@@ -1045,24 +1078,24 @@ static int unsigned_write_command(dp_node_t *self, const mavlink_message_t *msg,
  * Nav source and signature gate (before any decoding): from the bound source (nav_sysid, nav_compid, 0 = any),
  * and signed with a checked signature when SIGN_NAV = 1, or when signing is required and this fix would set the
  * datum (sets_datum). A refusal is counted in n_nav_rejected and n_nav_source / n_nav_unsigned; an unsigned one
- * also raises the authentication alarm.
+ * also raises the authentication alarm. Returns the source (0: A, 1: B from NAV2_COMPID, dp_node_navsel.h) or -1.
  */
 static int nav_admitted(dp_node_t *self, const mavlink_message_t *msg, int sets_datum, uint64_t t_us)
 {
-    if ((self->cfg.nav_sysid != 0u && msg->sysid != self->cfg.nav_sysid) ||
-        (self->cfg.nav_compid != 0u && msg->compid != self->cfg.nav_compid)) {
+    const int k = dp_node_navsel_source(self, msg->sysid, msg->compid);
+    if (k < 0) {
         dp_count(&self->n_nav_source);
         dp_count(&self->n_nav_rejected);
-        return 0;
+        return -1;
     }
     if (!priv(self)->rx_verified && (self->cfg.sign_nav || (self->cfg.sign_require && sets_datum))) {
         dp_count(&self->n_nav_unsigned);
         dp_count(&self->n_nav_rejected);
         self->alarms |= DP_NODE_ALARM_AUTH;
         self->t_auth_fail_us = t_us;
-        return 0;
+        return -1;
     }
-    return 1;
+    return k;
 }
 
 static void handle_msg(dp_node_t *self, const mavlink_message_t *msg, uint64_t t_us)
@@ -1072,21 +1105,23 @@ static void handle_msg(dp_node_t *self, const mavlink_message_t *msg, uint64_t t
         break;
     case MAVLINK_MSG_ID_GLOBAL_POSITION_INT: {
         mavlink_global_position_int_t g;
-        if (!nav_admitted(self, msg, !self->datum_valid, t_us)) {
+        const int k = nav_admitted(self, msg, !self->datum_valid, t_us);
+        if (k < 0) {
             break;
         }
         mavlink_msg_global_position_int_decode(msg, &g);
-        (void)dp_node_nav_position(self, g.lat, g.lon, (dp_real_t)g.vx * DP_R(0.01), (dp_real_t)g.vy * DP_R(0.01),
-                                   t_us);
+        (void)dp_node_nav_position_src(self, (unsigned)k, g.lat, g.lon, (dp_real_t)g.vx * DP_R(0.01),
+                                       (dp_real_t)g.vy * DP_R(0.01), t_us);
         break;
     }
     case MAVLINK_MSG_ID_ATTITUDE: {
         mavlink_attitude_t a;
-        if (!nav_admitted(self, msg, 0, t_us)) {
+        const int k = nav_admitted(self, msg, 0, t_us);
+        if (k < 0) {
             break;
         }
         mavlink_msg_attitude_decode(msg, &a);
-        (void)dp_node_nav_attitude(self, (dp_real_t)a.yaw, (dp_real_t)a.yawspeed, t_us);
+        (void)dp_node_nav_attitude_src(self, (unsigned)k, (dp_real_t)a.yaw, (dp_real_t)a.yawspeed, t_us);
         break;
     }
     case MAVLINK_MSG_ID_PARAM_REQUEST_LIST: {

@@ -78,6 +78,12 @@ static const pdef_t k_params[] = {
     P("SIGN_NAV", PT_U8, 0u, sign_nav, 0.0f, 1.0f),
     P("NAV_SYSID", PT_U8, PF_COLD, nav_sysid, 0.0f, 255.0f),
     P("NAV_COMPID", PT_U8, PF_COLD, nav_compid, 0.0f, 255.0f),
+    /* a second nav source and the selection (dp_node_navsel.h, docs/node.md "Two nav sources") */
+    P("NAV2_COMPID", PT_U8, PF_COLD, nav2_compid, 0.0f, 255.0f),
+    PR("NAV_DIS_M", navsel.dis_m, 0.01f, 1000.0f, 0u),
+    PR("NAV_DIS_YAW", navsel.dis_yaw_rad, 1e-3f, 3.14159f, 0u),
+    PR("NAV_RAMP", navsel.ramp_m_s, 1e-3f, 10.0f, 0u),
+    PR("NAV_YRAMP", navsel.ramp_yaw_rad_s, 1e-4f, 1.0f, 0u),
     P("TEL_FAST_DIV", PT_U8, 0u, tel_fast_div, 1.0f, 100.0f),
     P("TEL_SLOW_DIV", PT_U8, 0u, tel_slow_div, 1.0f, 100.0f),
     P("SIGN_SETUP", PT_U8, 0u, sign_setup, 0.0f, 1.0f),
@@ -469,6 +475,8 @@ void dp_node_default_cfg(dp_node_cfg_t *cfg)
     cfg->compid = 1u;
     cfg->nav_sysid = 0u;
     cfg->nav_compid = 0u;
+    cfg->nav2_compid = 0u;
+    dp_navsel_default_cfg(&cfg->navsel);
     cfg->sign_nav = 0u;
     cfg->sign_require = 0u;
     cfg->sign_outgoing = 0u;

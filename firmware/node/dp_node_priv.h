@@ -130,6 +130,34 @@ dp_status_t dp_node_validate_cfg(const dp_node_cfg_t *cfg);
 dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7, dp_real_t vn_m_s,
                                  dp_real_t ve_m_s, uint64_t t_us);
 dp_status_t dp_node_nav_attitude(dp_node_t *self, dp_real_t yaw_rad, dp_real_t yawspeed_rad_s, uint64_t t_us);
+/** Nav handlers of one source k (0: A, 1: B; dp_node_navsel.h); dp_node_nav_position / _attitude are source A. */
+dp_status_t dp_node_nav_position_src(dp_node_t *self, unsigned k, int32_t lat_e7, int32_t lon_e7, dp_real_t vn_m_s,
+                                     dp_real_t ve_m_s, uint64_t t_us);
+dp_status_t dp_node_nav_attitude_src(dp_node_t *self, unsigned k, dp_real_t yaw_rad, dp_real_t yawspeed_rad_s,
+                                     uint64_t t_us);
+
+/* ---- dp_node_navsel.c (core level: two nav sources, dp_node_navsel.h) ---- */
+
+/** Nav sources configured: 1, or 2 when NAV2_COMPID is set. */
+unsigned dp_node_navsel_count(const dp_node_t *self);
+/** Source of a nav message from (sysid, compid): 0 (A), 1 (B), or -1 (not a nav source of this node: the
+ *  NAV_SYSID / NAV_COMPID binding, unchanged with one source). */
+int dp_node_navsel_source(const dp_node_t *self, uint8_t sysid, uint8_t compid);
+/** The documented defaults of the selection parameters. */
+void dp_navsel_default_cfg(dp_navsel_cfg_t *cfg);
+/** Node rules of NAV2_COMPID and the selection parameters: DP_OK or DP_ERR_INVAL. */
+dp_status_t dp_node_navsel_check_cfg(const dp_node_cfg_t *cfg);
+/** Set up the selection state and the monitors of the further sources (after dp_mon_init of the main one). */
+void dp_node_navsel_init(dp_node_t *self);
+/** A well-formed position / attitude sample of source k (range, datum checked): judged by its monitor, then the
+ *  output recomputed. DP_OK (accepted), DP_ERR_RANGE (rejected by the monitor, counted), DP_ERR_INVAL (k). */
+dp_status_t dp_node_navsel_pos(dp_node_t *self, unsigned k, dp_real_t x, dp_real_t y, dp_real_t vn, dp_real_t ve,
+                               int32_t lat_e7, int32_t lon_e7, uint64_t t_us);
+dp_status_t dp_node_navsel_att(dp_node_t *self, unsigned k, dp_real_t yaw, dp_real_t r, uint64_t t_us);
+/** Per tick, in place of the single-source monitor hook: output (offset ramp, dead reckoning), alarms, then every
+ *  source's reckoning advances one period. */
+void dp_node_navsel_tick(dp_node_t *self, uint64_t t_us);
+
 /** Geodesy: datum-relative local NED (north, east) in m of a position in deg * 1e7, and back. */
 void dp_node_geo_to_local(const dp_node_t *self, int32_t lat_e7, int32_t lon_e7, dp_real_t *x_m, dp_real_t *y_m);
 void dp_node_geo_from_local(const dp_node_t *self, dp_real_t x_m, dp_real_t y_m, int32_t *lat_e7,
