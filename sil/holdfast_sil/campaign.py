@@ -58,6 +58,7 @@ class Row:
     after_s: float = 60.0                         # observed after the fault
     single: bool = True                           # a single failure (the DP2 promise applies)
     needs: str = ""                               # another change this row's full pass depends on
+    nav_refs: int = 1                             # nav references the world sends (2: DP2, NAV2_COMPID)
 
 
 ROWS: list[Row] = [
@@ -71,10 +72,15 @@ ROWS: list[Row] = [
         thr_faults=[{"thruster": 0, "kind": "fail_zero"}]),
     Row("azimuth_stuck", "one azimuth stuck, silent", ALARM_THR_MON,
         thr_faults=[{"thruster": 0, "kind": "stuck_azimuth"}]),
-    Row("nav_frozen", "nav frozen for 60 s (same fix repeated, fresh timestamps)", ALARM_NAV_FROZEN,
-        wire=[{"kind": "nav_freeze", "dt": 0.0, "until": 60.0}], after_s=90.0),
-    Row("gnss_frozen", "GNSS frozen for 60 s (position repeated, gyro live)", ALARM_NAV_FROZEN,
-        wire=[{"kind": "gnss_freeze", "dt": 0.0, "until": 60.0}], after_s=90.0),
+    Row("nav_frozen", "nav frozen for 60 s (same fix repeated, fresh timestamps), single reference",
+        ALARM_NAV_FROZEN, wire=[{"kind": "nav_freeze", "dt": 0.0, "until": 60.0}], after_s=90.0,
+        needs="a second reference"),
+    Row("nav_frozen_2ref", "nav A frozen for 60 s, two references (DP2)", ALARM_NAV_FROZEN,
+        wire=[{"kind": "nav_freeze", "dt": 0.0, "until": 60.0, "source": 0}], after_s=90.0, nav_refs=2),
+    Row("gnss_frozen", "GNSS frozen for 60 s (position repeated, gyro live), single reference", ALARM_NAV_FROZEN,
+        wire=[{"kind": "gnss_freeze", "dt": 0.0, "until": 60.0}], after_s=90.0, needs="a second reference"),
+    Row("gnss_frozen_2ref", "GNSS A frozen for 60 s (gyro live), two references (DP2)", ALARM_NAV_FROZEN,
+        wire=[{"kind": "gnss_freeze", "dt": 0.0, "until": 60.0, "source": 0}], after_s=90.0, nav_refs=2),
     Row("gnss_jump", "GNSS +50 m for 10 s", ALARM_NAV_JUMP,
         wire=[{"kind": "nav_offset", "dt": 0.0, "until": 10.0, "dx_m": 50.0}]),
     Row("fb_implausible_after_fault", "feedback 100 kN (> 1.5 f_max) after the drive reported FAULT",
@@ -133,7 +139,8 @@ def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
     if r.thr_faults:
         over["thrusters.faults"] = [{**f, "t_s": t_fault} for f in r.thr_faults]
     scn = scenario.load_scenario(SCENARIO, over)
-    link = WireLink(scn.ctrl_cfg, len(scn.specs), "double", can_kind="virtual", plan=_plan(r, t_fault))
+    link = WireLink(scn.ctrl_cfg, len(scn.specs), "double", can_kind="virtual", plan=_plan(r, t_fault),
+                    nav_sources=r.nav_refs)
     ticks: list[tuple[float, int, int, int]] = []
     tick = link.node.tick
 
@@ -191,7 +198,7 @@ def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
         "dfcmd_max_N": [float(x) for x in dfc],
         "texts": [t for _, t in texts],
         "counters": counters,
-        "single": r.single, "needs": r.needs, "has_alarm": bool(r.alarms),
+        "single": r.single, "needs": r.needs, "has_alarm": bool(r.alarms), "nav_refs": r.nav_refs,
     }
     return out
 

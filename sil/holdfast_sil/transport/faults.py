@@ -29,6 +29,9 @@ class WireFault:
     can_duplicate: every CAN frame is delivered twice, both directions (a bridge loop);
     drive_fault: drive ``thruster`` reports FAULT (its thrust goes to zero);
     fb_thrust: drive ``thruster`` reports THRUST = ``value`` N whatever it does (a bad sensor, DBC-valid).
+
+    The nav faults (nav_dropout, nav_freeze, gnss_freeze, nav_offset) act on nav source ``source`` (0: A, the
+    only one by default; 1: B, when the world sends two references, ``World(nav_sources=2)``).
     """
 
     kind: str
@@ -41,12 +44,15 @@ class WireFault:
     value: float = 0.0
     dx_m: float = 0.0
     dy_m: float = 0.0
+    source: int = 0
 
     def __post_init__(self) -> None:
         if self.kind not in WIRE_FAULT_KINDS:
             raise ValueError(f"wire fault {self.kind!r}: expected one of {', '.join(WIRE_FAULT_KINDS)}")
         if self.until_s is not None and self.until_s < self.t_s:
             raise ValueError("wire fault ends before it starts")
+        if isinstance(self.source, bool) or self.source not in (0, 1):
+            raise ValueError(f"wire fault {self.kind!r}: source {self.source!r}: expected 0 (A) or 1 (B)")
 
     def active(self, t: float) -> bool:
         return t + 1e-9 >= self.t_s and (self.until_s is None or t < self.until_s - 1e-9)

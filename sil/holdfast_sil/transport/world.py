@@ -18,17 +18,38 @@ from .mavlink import ByteLink, NavSensor
 from .thruster_drive import DriveBus
 
 
+#: MAVLink component ids of the nav references: A (MAV_COMP_ID_GPS) and B (MAV_COMP_ID_GPS2)
+NAV_COMPIDS = (220, 221)
+
+
+def nav_node_params(nav_sources: int) -> dict[str, float]:
+    """Node parameters that bind the world's nav references: none for one (the node takes nav from any
+    component, its default), NAV_COMPID / NAV2_COMPID for two (docs/node.md, Two nav sources)."""
+    if nav_sources == 1:
+        return {}
+    return {"NAV_COMPID": float(NAV_COMPIDS[0]), "NAV2_COMPID": float(NAV_COMPIDS[1])}
+
+
 class World:
-    """Drives + nav sensor + operator + wire faults; knows nothing of where the node runs."""
+    """Drives + nav sensor(s) + operator + wire faults; knows nothing of where the node runs.
+
+    nav_sources: 1 (one reference, the default) or 2: two independent GLOBAL_POSITION_INT + ATTITUDE streams from
+    components NAV_COMPIDS on the same link (a DP2 configuration). With the SIL's ideal sensors both carry the
+    measured state; the nav faults of the plan act on the source they name."""
 
     def __init__(self, bus: can.BusABC, n_thr: int, f_max_N: Sequence[float], op_link: ByteLink,
                  nav_link: ByteLink, plan: WirePlan | None, datum: tuple[float, float], cmd_timeout_s: float,
-                 engage: bool, f_min_N: Sequence[float] | None = None) -> None:
+                 engage: bool, f_min_N: Sequence[float] | None = None, nav_sources: int = 1) -> None:
+        if nav_sources not in (1, 2):
+            raise ValueError(f"nav_sources = {nav_sources!r}: expected 1 or 2")
         self.plan = plan or WirePlan()
         self.impairment = FrameImpairment(seed=self.plan.seed)
         self.drives = DriveBus(bus, n_thr, f_max_N=f_max_N, f_min_N=f_min_N, cmd_timeout_s=cmd_timeout_s,
                                faults=self.impairment)
-        self.nav = NavSensor(datum=datum)
+        self.nav = NavSensor(datum=datum, compid=NAV_COMPIDS[0])
+        self.navs = [self.nav] + [NavSensor(datum=datum, compid=c) for c in NAV_COMPIDS[1:nav_sources]]
+        if self.plan.faults and any(f.source >= nav_sources for f in self.plan.faults):
+            raise ValueError("a wire fault names nav source B but the world sends one reference")
         self.nav_link = nav_link
         self.op = GroundStation(op_link, sysid=OPERATOR_SYSID, datum=datum)
         self.engage = engage
@@ -47,7 +68,7 @@ class World:
         self.n_garbage_bytes = 0
         self._param_writes_done: set[int] = set()
         self._has_drive_faults = any(f.kind in ("drive_fault", "fb_thrust") for f in self.plan.faults)
-        self._nav_frozen: tuple[list[float], list[float]] | None = None
+        self._nav_frozen: list[tuple[list[float], list[float]] | None] = [None] * nav_sources
         self._rng = random.Random(self.plan.seed + 7)
 
     def apply_faults(self, t: float) -> None:
@@ -79,27 +100,37 @@ class World:
         """Feedback frames and nav for the state at world time t (stamped with the wire clock t_wire); returns
         the number of feedback frames sent."""
         n = self.drives.send_feedback(f_fb, alpha_fb)
-        if self.plan.active("nav_dropout", t):
-            self.n_nav_suppressed += 1
-            return n
-        both = bool(self.plan.active("nav_freeze", t))
-        gnss = bool(self.plan.active("gnss_freeze", t))
-        if both or gnss:
-            if self._nav_frozen is None:
-                self._nav_frozen = ([float(x) for x in eta], [float(x) for x in nu])
-            if gnss and not both:
-                gpi = self.nav.messages(t_wire, *self._nav_frozen)[0]
-                att = self.nav.messages(t_wire, eta, nu)[1]
-                self.nav.n_sent += 1
-                self.nav_link.write(self.nav.codec.pack(gpi) + self.nav.codec.pack(att))
-                return n
-            eta, nu = self._nav_frozen
-        else:
-            self._nav_frozen = None
-        for f in self.plan.active("nav_offset", t):
-            eta = [float(eta[0]) + f.dx_m, float(eta[1]) + f.dy_m, float(eta[2])]
-        self.nav_link.write(self.nav.encode(t_wire, eta, nu))
+        for s in range(len(self.navs)):
+            self._send_nav(s, t, t_wire, eta, nu)
         return n
+
+    def _active(self, kind: str, t: float, source: int) -> list[Any]:
+        return [f for f in self.plan.active(kind, t) if f.source == source]
+
+    def _send_nav(self, s: int, t: float, t_wire: float, eta: Sequence[float], nu: Sequence[float]) -> None:
+        """GLOBAL_POSITION_INT + ATTITUDE of nav source s, with the plan's nav faults on that source."""
+        nav = self.navs[s]
+        if self._active("nav_dropout", t, s):
+            self.n_nav_suppressed += 1
+            return
+        both = bool(self._active("nav_freeze", t, s))
+        gnss = bool(self._active("gnss_freeze", t, s))
+        if both or gnss:
+            frozen = self._nav_frozen[s]
+            if frozen is None:
+                frozen = self._nav_frozen[s] = ([float(x) for x in eta], [float(x) for x in nu])
+            if gnss and not both:
+                gpi = nav.messages(t_wire, *frozen)[0]
+                att = nav.messages(t_wire, eta, nu)[1]
+                nav.n_sent += 1
+                self.nav_link.write(nav.codec.pack(gpi) + nav.codec.pack(att))
+                return
+            eta, nu = frozen
+        else:
+            self._nav_frozen[s] = None
+        for f in self._active("nav_offset", t, s):
+            eta = [float(eta[0]) + f.dx_m, float(eta[1]) + f.dy_m, float(eta[2])]
+        self.nav_link.write(nav.encode(t_wire, eta, nu))
 
     def ready(self, eta_d: Sequence[float]) -> bool:
         """AUTO acknowledged and the setpoint on eta_d acknowledged."""
