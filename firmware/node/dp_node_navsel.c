@@ -390,13 +390,14 @@ static void update(dp_node_t *self, uint64_t t_us)
     set_alarm(self, DP_NODE_ALARM_NAV_DISAGREE, ns->disagree != 0u);
 }
 
-/** peer_live of source k: another source in the blend has accepted a new (different) position since k's last. */
+/** peer_live of source k: another source in the blend has moved (a position different from its previous one,
+ *  both in the blend: a source coming back is no motion) since k's last distinct accepted position. */
 static uint8_t peer_live(dp_node_t *self, unsigned k)
 {
     unsigned j;
     const uint64_t t_k = src_mon(self, k)->pos.t_acc_us;
     for (j = 0u; j < self->navsel.n_src; ++j) {
-        if (j != k && self->navsel.src[j].in_pos && src_mon(self, j)->pos.t_acc_us > t_k) {
+        if (j != k && self->navsel.src[j].in_pos && self->navsel.src[j].t_move_us > t_k) {
             return 1u;
         }
     }
@@ -430,6 +431,11 @@ dp_status_t dp_node_navsel_pos(dp_node_t *self, unsigned k, dp_real_t x, dp_real
         update(self, t_us);
         return DP_ERR_RANGE;
     }
+    if (s->have_pos && s->in_pos && (lat_e7 != s->lat_e7 || lon_e7 != s->lon_e7)) {
+        s->t_move_us = t_us; /* moved while in use (for the other source's frozen cross-check) */
+    }
+    s->lat_e7 = lat_e7;
+    s->lon_e7 = lon_e7;
     s->x_m = x;
     s->y_m = y;
     s->vn_m_s = vn;

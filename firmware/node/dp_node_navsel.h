@@ -10,8 +10,8 @@
  *
  * Per source: the dp_mon nav rules (jump gate, frozen runs, dead reckoning; A: dp_node_t.mon, B: navsel.mon_b),
  * plus one cross-check the second source makes possible: identical positions of one source for freeze_s while
- * thrust acts are a frozen run as soon as another source in use has delivered a position that differs from its
- * previous one during that run (dp_mon_t.peer_live).
+ * thrust acts are a frozen run as soon as another source in use has moved during that run (two consecutive
+ * samples of it in the blend differ; dp_mon_t.peer_live).
  *
  * Selection (position and heading each, docs/node.md "Two nav sources"):
  *   a source is usable for a quantity when its last sample was accepted by its monitor and is no older than
@@ -56,6 +56,8 @@ typedef struct {
     dp_real_t x_m, y_m, vn_m_s, ve_m_s; /**< position and NED velocity */
     dp_real_t psi_rad, r_rad_s;          /**< heading and yaw rate */
     uint64_t t_pos_us, t_att_us;         /**< times of those samples */
+    int32_t lat_e7, lon_e7;              /**< the position as received */
+    uint64_t t_move_us;                  /**< last time its position changed between two samples in the blend */
     uint8_t have_pos, have_att;          /**< 1: a sample was accepted */
     uint8_t in_pos, in_att;              /**< 1: in the blend */
     uint8_t flags;                       /**< DP_NAVSEL_F_* now */
