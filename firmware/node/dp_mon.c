@@ -290,6 +290,23 @@ void dp_mon_nav_follow(dp_mon_t *self, const dp_mon_t *lead)
     self->thrust_acts = lead->thrust_acts;
 }
 
+void dp_mon_nav_anchor(dp_mon_t *self, const dp_vec3_t eta, const dp_vec3_t nu, int pos, int att)
+{
+    if (self == NULL || eta == NULL || nu == NULL || !self->initialised) {
+        return;
+    }
+    if (pos) {
+        self->eta_dr[0] = eta[0];
+        self->eta_dr[1] = eta[1];
+        self->nu_dr[0] = nu[0];
+        self->nu_dr[1] = nu[1];
+    }
+    if (att) {
+        self->eta_dr[2] = dp_wrap_pi(eta[2]);
+        self->nu_dr[2] = nu[2];
+    }
+}
+
 int dp_mon_dr_valid(const dp_mon_t *self, const dp_mon_src_t *src, uint64_t t_us)
 {
     if (self == NULL || src == NULL || !src->have || !src->rejecting) {

@@ -216,6 +216,11 @@ void dp_mon_nav_set_active(dp_mon_t *self, int on);
  *  configuration and the "thrust acts" verdict of the thruster step. Pure copy; NULL is ignored. */
 void dp_mon_nav_follow(dp_mon_t *self, const dp_mon_t *lead);
 
+/** Re-anchor the dead reckoning on a better solution (the node's blend of other nav sources, dp_node_navsel.h):
+ *  pos: position [x, y] of eta and body velocity [u, v] of nu; att: heading eta[2] and yaw rate nu[2]. No sample is
+ *  accepted: the age of the last accepted one (and so the gate's growth, dr_max_s) runs on. NULL is ignored. */
+void dp_mon_nav_anchor(dp_mon_t *self, const dp_vec3_t eta, const dp_vec3_t nu, int pos, int att);
+
 /** 1 while the source's samples are being rejected and its dead reckoning may stand in for them at t_us (age of
  *  the last accepted sample <= dr_max_s). */
 int dp_mon_dr_valid(const dp_mon_t *self, const dp_mon_src_t *src, uint64_t t_us);

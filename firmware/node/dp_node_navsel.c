@@ -481,6 +481,32 @@ dp_status_t dp_node_navsel_att(dp_node_t *self, unsigned k, dp_real_t yaw, dp_re
     return DP_OK;
 }
 
+/** A source out of the blend (rejected by its monitor, or silent) while other sources give the output: its
+ *  reckoning follows the output, so that its gate judges it against the other references when it comes back (not
+ *  against a model that has run alone since it left). A source held out because it disagrees keeps its own. */
+static void anchor_out_of_use(dp_node_t *self)
+{
+    const dp_navsel_t *ns = &self->navsel;
+    const int pos_ok = ns->mask_pos != 0u && ns->mask_pos != MASK_DR;
+    const int att_ok = ns->mask_att != 0u && ns->mask_att != MASK_DR;
+    dp_vec3_t eta;
+    dp_vec3_t nu;
+    unsigned k;
+    eta[0] = self->nav.x_m;
+    eta[1] = self->nav.y_m;
+    eta[2] = self->nav.psi_rad;
+    nu[0] = self->nav.u_m_s;
+    nu[1] = self->nav.v_m_s;
+    nu[2] = self->nav.r_rad_s;
+    for (k = 0u; k < ns->n_src; ++k) {
+        const int pos = pos_ok && ns->src[k].have_pos && !ns->src[k].in_pos && !(ns->held_pos & (1u << k));
+        const int att = att_ok && ns->src[k].have_att && !ns->src[k].in_att && !(ns->held_att & (1u << k));
+        if (pos || att) {
+            dp_mon_nav_anchor(src_mon(self, k), eta, nu, pos, att);
+        }
+    }
+}
+
 void dp_node_navsel_tick(dp_node_t *self, uint64_t t_us)
 {
     unsigned k;
@@ -489,6 +515,7 @@ void dp_node_navsel_tick(dp_node_t *self, uint64_t t_us)
         dp_mon_nav_follow(src_mon(self, k), &self->mon);
     }
     update(self, t_us);
+    anchor_out_of_use(self);
     for (k = 0u; k < self->navsel.n_src; ++k) {
         dp_mon_nav_tick(src_mon(self, k), &self->ctrl.model, self->out.tau_T, self->out.d_hat);
     }

@@ -76,18 +76,24 @@ static void send_msg(dp_node_t *node, mavlink_message_t *msg, uint64_t t_us)
     (void)dp_node_rx_mavlink(node, buf, n, t_us);
 }
 
-void ts_nav(dp_node_t *node, int32_t lat_e7, int32_t lon_e7, double vn, double ve, double yaw, double r,
-            uint64_t t_us)
+void ts_nav_src(dp_node_t *node, uint8_t compid, int32_t lat_e7, int32_t lon_e7, double vn, double ve, double yaw,
+                double r, uint64_t t_us)
 {
     mavlink_message_t msg;
     mavlink_status_t st;
     memset(&st, 0, sizeof(st));
-    mavlink_msg_global_position_int_pack_status(42, 220, &st, &msg, (uint32_t)(t_us / 1000), lat_e7, lon_e7, 0, 0,
-                                                (int16_t)lround(vn * 100), (int16_t)lround(ve * 100), 0, 0);
+    mavlink_msg_global_position_int_pack_status(42, compid, &st, &msg, (uint32_t)(t_us / 1000), lat_e7, lon_e7, 0,
+                                                0, (int16_t)lround(vn * 100), (int16_t)lround(ve * 100), 0, 0);
     send_msg(node, &msg, t_us);
-    mavlink_msg_attitude_pack_status(42, 220, &st, &msg, (uint32_t)(t_us / 1000), 0, 0, (float)yaw, 0, 0,
+    mavlink_msg_attitude_pack_status(42, compid, &st, &msg, (uint32_t)(t_us / 1000), 0, 0, (float)yaw, 0, 0,
                                      (float)r);
     send_msg(node, &msg, t_us);
+}
+
+void ts_nav(dp_node_t *node, int32_t lat_e7, int32_t lon_e7, double vn, double ve, double yaw, double r,
+            uint64_t t_us)
+{
+    ts_nav_src(node, 220, lat_e7, lon_e7, vn, ve, yaw, r, t_us);
 }
 
 void ts_fb_all(dp_node_t *node, uint8_t counter, const double *f_N, const double *alpha, uint64_t t_us)

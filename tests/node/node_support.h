@@ -14,9 +14,12 @@ void ts_fb_frame(uint8_t out[8], unsigned i, uint8_t counter, int ready, int fau
                  double f_N, double alpha_rad, double rpm);
 /* Decode a command frame by hand; returns 0 if its CRC is right. */
 int ts_cmd_decode(const dp_can_frame_t *fr, uint8_t *counter, int *enable, double *f_N, double *alpha_rad);
-/* Send GLOBAL_POSITION_INT + ATTITUDE from sysid 42 (a GNSS/compass gateway) at t_us. */
+/* Send GLOBAL_POSITION_INT + ATTITUDE from sysid 42, component 220 (a GNSS/compass gateway) at t_us. */
 void ts_nav(dp_node_t *node, int32_t lat_e7, int32_t lon_e7, double vn, double ve, double yaw, double r,
             uint64_t t_us);
+/* The same from component compid of sysid 42 (a second nav source: NAV2_COMPID). */
+void ts_nav_src(dp_node_t *node, uint8_t compid, int32_t lat_e7, int32_t lon_e7, double vn, double ve, double yaw,
+                double r, uint64_t t_us);
 /* Send one healthy feedback frame for each of the n_thr thrusters with the given thrust/azimuth. */
 void ts_fb_all(dp_node_t *node, uint8_t counter, const double *f_N, const double *alpha, uint64_t t_us);
 /* Drain and discard both output queues. */
