@@ -2,7 +2,10 @@
 the default scheme, the compiled node in the loop over the virtual wire (holdfast_sil.campaign).
 
 CI runs each row with the fault at t = 120 s (the scenario has settled by 100 s: asserted) and observes 60 s after
-it (90 s for the 60 s nav freeze); ``make faults`` runs the same rows with the fault at 300 s and prints the table.
+it (70 s for the 60 s nav freezes: the frozen source comes back); ``make faults`` runs the same rows with the fault
+at 300 s and prints the table. Each row runs once per session (``_run`` keeps its figures for the tests that look
+at them). The nav-frozen rows run twice: with one reference (the documented single-reference figures) and with two
+(``*_2ref``, the DP2 configuration: the node's NAV2_COMPID, the world's second stream; the freeze on source A).
 Each test fails on the node without the monitors: the alarm bits it waits for (THR_MON, NAV_JUMP, NAV_FROZEN) do
 not exist there, and one implausible feedback refused the whole step (CTRL_REJECT, STANDBY). The figures are
 printed (pytest -s). The last two rows (CAN duplicates with a drive away, a hot THRk_FMAX write) depend on the
@@ -18,11 +21,16 @@ import pytest
 from holdfast_sil import campaign
 
 T_FAULT = 120.0
-AFTER = {"nav_frozen": 70.0}
+AFTER = {"nav_frozen": 70.0, "nav_frozen_2ref": 70.0, "gnss_frozen_2ref": 70.0}
+_FIGS: dict[str, dict[str, Any]] = {}
 
 
 def _run(key: str) -> dict[str, Any]:
-    fig = campaign.run_row(campaign.row(key), T_FAULT, AFTER.get(key, 60.0))
+    """One row's figures; a row is run once per session (the runs are deterministic: tests that look at
+    different figures of one row share its run)."""
+    if key not in _FIGS:
+        _FIGS[key] = campaign.run_row(campaign.row(key), T_FAULT, AFTER.get(key, 60.0))
+    fig = _FIGS[key]
     print(f"\n{fig['title']}: observable after {fig['observable_s']:.1f} s, detected after {fig['detect_s']:.1f} s "
           f"({fig['detect_obs_s']:.1f} s after observable), max position error {fig['pos_max_m']:.2f} m, max heading "
           f"error {fig['psi_max_deg']:.2f} deg, standby {fig['standby']}, availability {fig['avail_min']:#x} "
@@ -32,7 +40,7 @@ def _run(key: str) -> dict[str, Any]:
 
 
 @pytest.mark.parametrize("key", ["fwd1_silent", "azimuth_stuck", "gnss_jump", "fb_implausible",
-                                 "fb_implausible_after_fault"])
+                                 "fb_implausible_after_fault", "nav_frozen_2ref", "gnss_frozen_2ref"])
 def test_single_failure_dp2(key: str) -> None:
     """The DP2 promise: detected and alarmed within 2 s (of the failure becoming observable), position within
     2 m, heading within 3 deg, no refused step, no STANDBY."""
@@ -98,6 +106,22 @@ def test_gnss_frozen_detected_when_the_reckoning_departs() -> None:
     assert "nav frozen" in fig["texts"] and "cleared: nav frozen" in fig["texts"]
     assert not fig["standby"] and not fig["ctrl_reject"]
     assert fig["pos_max_m"] <= 15.0 and fig["psi_max_deg"] <= 10.0
+
+
+@pytest.mark.parametrize("key", ["nav_frozen_2ref", "gnss_frozen_2ref"])
+def test_frozen_reference_with_a_second_one(key: str) -> None:
+    """DP2: two nav references (components 220 and 221, NAV_COMPID / NAV2_COMPID), A frozen for 60 s (all of it,
+    or its GNSS with the gyro live): A declared frozen within 2 s (the GNSS alone through the cross-check with B,
+    where one reference needs 10-20 s), named, taken out of use; B carries the position (no dead reckoning, no
+    STANDBY); A back in use when it is live again. The single-reference rows above keep their figures."""
+    fig = _run(key)
+    assert fig["detect_s"] <= 2.0
+    assert fig["pos_max_m"] <= 2.0 and fig["psi_max_deg"] <= 3.0
+    assert "nav A frozen" in fig["texts"] and "nav A out of use" in fig["texts"]
+    assert "nav A no longer frozen" in fig["texts"] and "nav A in use" in fig["texts"]
+    assert "nav dead reckoning" not in fig["texts"] and not any(t.startswith("nav B") for t in fig["texts"])
+    assert fig["alarms_seen"] & (campaign.ALARM_NAV_DR | campaign.ALARM_NAV_DISAGREE) == 0
+    assert not fig["standby"] and not fig["ctrl_reject"]
 
 
 def test_can_duplicates_thruster_comes_back() -> None:
