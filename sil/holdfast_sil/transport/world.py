@@ -17,7 +17,6 @@ from .gcs import GCS_MODE_HOLD, MODE_AUTO, OPERATOR_SYSID, GroundStation
 from .mavlink import ByteLink, NavSensor
 from .thruster_drive import DriveBus
 
-
 #: MAVLink component ids of the nav references: A (MAV_COMP_ID_GPS) and B (MAV_COMP_ID_GPS2)
 NAV_COMPIDS = (220, 221)
 
