@@ -27,6 +27,7 @@ import numpy as np
 
 from . import scenario, sim
 from .transport import WireFault, WireLink, WirePlan
+from .transport.world import RefBias
 
 SCENARIO = "case2-ftc-ado-ads-kchi-half"
 OBS_F_N = 5.0e3     # a thrust error the failure must make before it is observable, N
@@ -60,6 +61,7 @@ class Row:
     single: bool = True                           # a single failure (the DP2 promise applies)
     needs: str = ""                               # another change this row's full pass depends on
     nav_refs: int = 1                             # nav references the world sends (2: DP2, NAV2_COMPID)
+    ref_bias: bool = False                        # each reference with its own error (transport.RefBias())
 
 
 ROWS: list[Row] = [
@@ -82,6 +84,9 @@ ROWS: list[Row] = [
         wire=[{"kind": "gnss_freeze", "dt": 0.0, "until": 60.0}], after_s=90.0, needs="a second reference"),
     Row("gnss_frozen_2ref", "GNSS A frozen for 60 s (gyro live), two references (DP2)", ALARM_NAV_FROZEN,
         wire=[{"kind": "gnss_freeze", "dt": 0.0, "until": 60.0, "source": 0}], after_s=90.0, nav_refs=2),
+    Row("gnss_frozen_2ref_bias", "the same, each reference with its own error (0.3 m, 0.1 deg, 300 s)",
+        ALARM_NAV_FROZEN, wire=[{"kind": "gnss_freeze", "dt": 0.0, "until": 60.0, "source": 0}], after_s=90.0,
+        nav_refs=2, ref_bias=True),
     Row("gnss_jump", "GNSS +50 m for 10 s", ALARM_NAV_JUMP,
         wire=[{"kind": "nav_offset", "dt": 0.0, "until": 10.0, "dx_m": 50.0}]),
     Row("fb_implausible_after_fault", "feedback 100 kN (> 1.5 f_max) after the drive reported FAULT",
@@ -141,7 +146,7 @@ def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
         over["thrusters.faults"] = [{**f, "t_s": t_fault} for f in r.thr_faults]
     scn = scenario.load_scenario(SCENARIO, over)
     link = WireLink(scn.ctrl_cfg, len(scn.specs), "double", can_kind="virtual", plan=_plan(r, t_fault),
-                    nav_sources=r.nav_refs)
+                    nav_sources=r.nav_refs, ref_bias=RefBias() if r.ref_bias else None)
     ticks: list[tuple[float, int, int, int]] = []
     tick = link.node.tick
 

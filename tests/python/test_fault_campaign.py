@@ -21,7 +21,7 @@ import pytest
 from holdfast_sil import campaign
 
 T_FAULT = 120.0
-AFTER = {"nav_frozen": 70.0, "nav_frozen_2ref": 70.0, "gnss_frozen_2ref": 70.0}
+AFTER = {"nav_frozen": 70.0, "nav_frozen_2ref": 70.0, "gnss_frozen_2ref": 70.0, "gnss_frozen_2ref_bias": 70.0}
 _FIGS: dict[str, dict[str, Any]] = {}
 
 
@@ -108,12 +108,14 @@ def test_gnss_frozen_detected_when_the_reckoning_departs() -> None:
     assert fig["pos_max_m"] <= 15.0 and fig["psi_max_deg"] <= 10.0
 
 
-@pytest.mark.parametrize("key", ["nav_frozen_2ref", "gnss_frozen_2ref"])
+@pytest.mark.parametrize("key", ["nav_frozen_2ref", "gnss_frozen_2ref", "gnss_frozen_2ref_bias"])
 def test_frozen_reference_with_a_second_one(key: str) -> None:
     """DP2: two nav references (components 220 and 221, NAV_COMPID / NAV2_COMPID), A frozen for 60 s (all of it,
-    or its GNSS with the gyro live): A declared frozen within 2 s (the GNSS alone through the cross-check with B,
-    where one reference needs 10-20 s), named, taken out of use; B carries the position (no dead reckoning, no
-    STANDBY); A back in use when it is live again. The single-reference rows above keep their figures."""
+    or its GNSS with the gyro live; the last row with each reference's own slowly varying error, so that the
+    output moves from the mean of the two to B through the bumpless offset): A declared frozen within 2 s (the GNSS
+    alone through the cross-check with B, where one reference needs 10-20 s), named, taken out of use; B carries
+    the position (no dead reckoning, no STANDBY); A back in use when it is live again. The single-reference rows
+    above keep their figures."""
     fig = _run(key)
     assert fig["detect_s"] <= 2.0
     assert fig["pos_max_m"] <= 2.0 and fig["psi_max_deg"] <= 3.0
@@ -142,3 +144,16 @@ def test_hot_fmax_write_ramps() -> None:
     assert step <= 10.0e3 * 0.1 + 5.0  # df_dn dt (+ the 5 N of the CAN scaling)
     assert not fig["ctrl_reject"] and not fig["standby"]
     assert fig["pos_max_m"] <= 2.0 and fig["psi_max_deg"] <= 3.0
+
+
+def test_reference_errors_independent_and_repeatable() -> None:
+    """RefBias: one seeded stream per source (independent), the same for the same seed, advanced with time only."""
+    from holdfast_sil.transport.world import RefBias, _BiasStream
+    a, b, a2 = (_BiasStream(RefBias(), 1, 0), _BiasStream(RefBias(), 1, 1), _BiasStream(RefBias(), 1, 0))
+    va = [a.at(t).copy() for t in (0.0, 0.0, 0.1, 50.0)]
+    vb = [b.at(t).copy() for t in (0.0, 0.0, 0.1, 50.0)]
+    assert all((x == y).all() for x, y in zip(va, [a2.at(t).copy() for t in (0.0, 0.0, 0.1, 50.0)], strict=True))
+    assert (va[0] == va[1]).all() and not (va[1] == va[2]).all() and not (va[0] == vb[0]).any()
+    assert abs(va[2][0] - va[1][0]) < 0.05  # 0.1 s of a 300 s process: a small step
+    with pytest.raises(ValueError):
+        RefBias(tau_s=0.0)

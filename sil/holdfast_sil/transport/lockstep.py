@@ -35,7 +35,7 @@ from .gcs import GroundStation
 from .mavlink import DEFAULT_DATUM, MemoryLink
 from .node import NodeCore
 from .thruster_drive import CMD_ID0, FB_ID0, NODE_STATUS_ID
-from .world import World, nav_node_params, run_node_params
+from .world import RefBias, World, nav_node_params, run_node_params
 
 T0_US = 1_000_000  # the node's clock at t = 0 of a lockstep run (any monotonic origin works)
 
@@ -58,7 +58,8 @@ class WireLink(ControllerLink):
     can_kind: "virtual" or "socketcan" (vcan0). Deterministic on virtual; on vcan0 each direction waits for
     the frames it knows are coming (a handshake with a timeout, no sleeps), so it is deterministic there too.
     nav_sources: 2 sends two nav references (components 220 and 221) and binds the node to them (NAV_COMPID,
-    NAV2_COMPID); 1 (default): one reference, the node's default binding.
+    NAV2_COMPID); 1 (default): one reference, the node's default binding. ref_bias: each reference's own error
+    (:class:`~.world.RefBias`; None: the measured state as it is).
     """
 
     def __init__(self, ctrl_cfg: dict[str, Any], n_thr: int, variant: str = "double", *, can_kind: str = "virtual",
@@ -66,7 +67,8 @@ class WireLink(ControllerLink):
                  gcs: str | None = None, cmd_timeout_s: float = 0.5, engage: bool = True,
                  node_params: dict[str, float] | None = None, f_max_N: Sequence[float] | None = None,
                  handshake_timeout_s: float = 5.0, engage_timeout_s: float = 20.0,
-                 step_setpoint: bool = True, realtime: bool = False, nav_sources: int = 1) -> None:
+                 step_setpoint: bool = True, realtime: bool = False, nav_sources: int = 1,
+                 ref_bias: RefBias | None = None) -> None:
         self.core = load_core(variant)
         params = run_node_params({**nav_node_params(nav_sources), **(node_params or {})}, step_setpoint)
         self.node = NodeCore(ctrl_cfg, T0_US, variant, datum=datum, params=params)
@@ -101,7 +103,7 @@ class WireLink(ControllerLink):
         fmax = list(f_max_N) if f_max_N is not None else [float(t["f_max_N"]) for t in ctrl_cfg["alloc"]["thr"]]
         fmin = [float(t["f_min_N"]) for t in ctrl_cfg["alloc"]["thr"]]  # < 0: reverse thrust (D-ALLOC-10)
         self.world = World(self.world_bus, n_thr, fmax, op_world, nav_world, plan, datum, cmd_timeout_s, engage,
-                           f_min_N=fmin, nav_sources=nav_sources)
+                           f_min_N=fmin, nav_sources=nav_sources, ref_bias=ref_bias)
         self.ffi = self.core.ffi
         self.last_in = self.ffi.new("dp_ctrl_in_t *")
         self.last_out = self.ffi.new("dp_ctrl_out_t *")

@@ -5,11 +5,14 @@ of where the node runs: :mod:`.lockstep` and :mod:`.daemon` move its frames and 
 
 from __future__ import annotations
 
+import math
 import random
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import can
+import numpy as np
 from pymavlink.dialects.v20 import common as mav2  # type: ignore[import-untyped]
 
 from .faults import FrameImpairment, WirePlan
@@ -19,6 +22,48 @@ from .thruster_drive import DriveBus
 
 #: MAVLink component ids of the nav references: A (MAV_COMP_ID_GPS) and B (MAV_COMP_ID_GPS2)
 NAV_COMPIDS = (220, 221)
+
+
+#: seed streams of the references' errors (second word of the SeedSequence, after sensors.STREAM_*), + source
+STREAM_NAVREF = 9201
+
+
+@dataclass
+class RefBias:
+    """An independent, slowly varying error of each nav reference: per source and axis a stationary first-order
+    Gauss-Markov process (the law of sensors.gauss_markov, D-SEA-2): north and east with std pos_sigma_m, heading
+    with std hdg_sigma_deg, correlation time tau_s, b(t + h) = a b(t) + sigma sqrt(1 - a^2) n, a = exp(-h / tau_s),
+    b(0) ~ N(0, sigma^2), advanced with the world's time. One seeded stream per source
+    (numpy SeedSequence([plan seed, STREAM_NAVREF + source])): the references' errors are independent."""
+
+    pos_sigma_m: float = 0.3
+    hdg_sigma_deg: float = 0.1
+    tau_s: float = 300.0
+
+    def __post_init__(self) -> None:
+        ok = all(isinstance(v, (int, float)) and math.isfinite(v) for v in (self.pos_sigma_m, self.hdg_sigma_deg,
+                                                                            self.tau_s))
+        if not ok or self.pos_sigma_m < 0.0 or self.hdg_sigma_deg < 0.0 or self.tau_s <= 0.0:
+            raise ValueError(f"reference bias {self!r}: sigmas >= 0 and tau_s > 0 expected")
+
+
+class _BiasStream:
+    """One reference's error (RefBias) as the world's time advances."""
+
+    def __init__(self, cfg: RefBias, seed: int, source: int) -> None:
+        self.sigma = np.array([cfg.pos_sigma_m, cfg.pos_sigma_m, math.radians(cfg.hdg_sigma_deg)])
+        self.tau_s = cfg.tau_s
+        self.rng = np.random.default_rng(np.random.SeedSequence([seed, STREAM_NAVREF + source]))
+        self.b = self.sigma * self.rng.standard_normal(3)
+        self.t: float | None = None
+
+    def at(self, t: float) -> np.ndarray:
+        if self.t is not None and t > self.t:
+            a = math.exp(-(t - self.t) / self.tau_s)
+            self.b = a * self.b + self.sigma * math.sqrt(1.0 - a * a) * self.rng.standard_normal(3)
+        if self.t is None or t > self.t:
+            self.t = t
+        return self.b
 
 
 def nav_node_params(nav_sources: int) -> dict[str, float]:
@@ -34,11 +79,13 @@ class World:
 
     nav_sources: 1 (one reference, the default) or 2: two independent GLOBAL_POSITION_INT + ATTITUDE streams from
     components NAV_COMPIDS on the same link (a DP2 configuration). With the SIL's ideal sensors both carry the
-    measured state; the nav faults of the plan act on the source they name."""
+    measured state, plus each its own independent error when ref_bias is given (RefBias); the nav faults of the plan
+    act on the source they name."""
 
     def __init__(self, bus: can.BusABC, n_thr: int, f_max_N: Sequence[float], op_link: ByteLink,
                  nav_link: ByteLink, plan: WirePlan | None, datum: tuple[float, float], cmd_timeout_s: float,
-                 engage: bool, f_min_N: Sequence[float] | None = None, nav_sources: int = 1) -> None:
+                 engage: bool, f_min_N: Sequence[float] | None = None, nav_sources: int = 1,
+                 ref_bias: RefBias | None = None) -> None:
         if nav_sources not in (1, 2):
             raise ValueError(f"nav_sources = {nav_sources!r}: expected 1 or 2")
         self.plan = plan or WirePlan()
@@ -68,6 +115,7 @@ class World:
         self._param_writes_done: set[int] = set()
         self._has_drive_faults = any(f.kind in ("drive_fault", "fb_thrust") for f in self.plan.faults)
         self._nav_frozen: list[tuple[list[float], list[float]] | None] = [None] * nav_sources
+        self._bias = [_BiasStream(ref_bias, self.plan.seed, s) for s in range(nav_sources)] if ref_bias else None
         self._rng = random.Random(self.plan.seed + 7)
 
     def apply_faults(self, t: float) -> None:
@@ -109,6 +157,9 @@ class World:
     def _send_nav(self, s: int, t: float, t_wire: float, eta: Sequence[float], nu: Sequence[float]) -> None:
         """GLOBAL_POSITION_INT + ATTITUDE of nav source s, with the plan's nav faults on that source."""
         nav = self.navs[s]
+        if self._bias is not None:
+            b = self._bias[s].at(t)
+            eta = [float(eta[0]) + float(b[0]), float(eta[1]) + float(b[1]), float(eta[2]) + float(b[2])]
         if self._active("nav_dropout", t, s):
             self.n_nav_suppressed += 1
             return
