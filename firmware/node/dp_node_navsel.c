@@ -47,6 +47,18 @@ int dp_node_navsel_source(const dp_node_t *self, uint8_t sysid, uint8_t compid)
     return 0;
 }
 
+void dp_node_navsel_last(const dp_node_t *self, unsigned k, uint64_t *t_pos_us, uint64_t *t_att_us)
+{
+    if (dp_node_navsel_count(self) > 1u && self->navsel.n_src > 1u) {
+        const dp_navsel_src_t *s = &self->navsel.src[(k < DP_NAVSEL_MAX) ? k : 0u];
+        *t_pos_us = s->have_pos ? s->t_pos_us : 0u;
+        *t_att_us = s->have_att ? s->t_att_us : 0u;
+    } else {
+        *t_pos_us = self->nav.have_pos ? self->nav.t_pos_us : 0u;
+        *t_att_us = self->nav.have_att ? self->nav.t_att_us : 0u;
+    }
+}
+
 void dp_navsel_default_cfg(dp_navsel_cfg_t *cfg)
 {
     cfg->dis_m = DP_R(3.0);

@@ -17,6 +17,8 @@ static dp_status_t nav_sample(dp_node_t *self, const dp_node_nav_sample_t *s, ui
     const uint32_t fl = s->flags;
     const uint64_t t_meas = (s->t_meas_us != 0u) ? s->t_meas_us : t_us;
     dp_status_t st = DP_OK;
+    uint64_t t_pos;
+    uint64_t t_att;
     if ((fl & ~DP_NODE_NAV_ALL) != 0u || (fl & (DP_NODE_NAV_POS | DP_NODE_NAV_HDG)) == 0u ||
         ((fl & DP_NODE_NAV_VEL) != 0u && (fl & DP_NODE_NAV_POS) == 0u) ||
         ((fl & DP_NODE_NAV_RATE) != 0u && (fl & DP_NODE_NAV_HDG) == 0u)) {
@@ -27,8 +29,9 @@ static dp_status_t nav_sample(dp_node_t *self, const dp_node_nav_sample_t *s, ui
         dp_count(&self->n_nav_rejected);
         return DP_ERR_RANGE;
     }
-    if (((fl & DP_NODE_NAV_POS) != 0u && self->nav.have_pos && t_meas < self->nav.t_pos_us) ||
-        ((fl & DP_NODE_NAV_HDG) != 0u && self->nav.have_att && t_meas < self->nav.t_att_us)) {
+    dp_node_navsel_last(self, 0u, &t_pos, &t_att); /* this input is nav source A */
+    if (((fl & DP_NODE_NAV_POS) != 0u && t_pos != 0u && t_meas < t_pos) ||
+        ((fl & DP_NODE_NAV_HDG) != 0u && t_att != 0u && t_meas < t_att)) {
         dp_count(&self->n_nav_rejected);
         return DP_ERR_SEQ;
     }

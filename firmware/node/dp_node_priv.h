@@ -143,6 +143,8 @@ unsigned dp_node_navsel_count(const dp_node_t *self);
 /** Source of a nav message from (sysid, compid): 0 (A), 1 (B), or -1 (not a nav source of this node: the
  *  NAV_SYSID / NAV_COMPID binding, unchanged with one source). */
 int dp_node_navsel_source(const dp_node_t *self, uint8_t sysid, uint8_t compid);
+/** Times of the last samples of source k its monitor accepted (0: none); with one source, the node's nav. */
+void dp_node_navsel_last(const dp_node_t *self, unsigned k, uint64_t *t_pos_us, uint64_t *t_att_us);
 /** The documented defaults of the selection parameters. */
 void dp_navsel_default_cfg(dp_navsel_cfg_t *cfg);
 /** Node rules of NAV2_COMPID and the selection parameters: DP_OK or DP_ERR_INVAL. */
