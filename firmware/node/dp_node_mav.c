@@ -560,7 +560,8 @@ static int raise_held_back(const dp_node_t *self, unsigned b)
     return (self->t_last_us - t_last) < self->cfg.alarm_repeat_us;
 }
 
-/* Per-source conditions of two nav sources (dp_node_navsel.h), named: "nav A frozen", "nav B in use", ... */
+/* Per-source conditions of two nav sources (dp_node_navsel.h), named: "nav A frozen", "nav B in use", ...; at most
+ * one announcement per source per DP_NAVSEL_TEXT_US (a flapping source cannot flood the link). */
 static const char *const k_navsrc_on[4] = {"frozen", "jump rejected", "out of use", "disagrees"};
 static const char *const k_navsrc_off[4] = {"no longer frozen", "jump cleared", "in use", "agrees"};
 
@@ -571,6 +572,9 @@ static void announce_nav_sources(dp_node_t *self)
     for (k = 0u; k < DP_NAVSEL_MAX; ++k) {
         dp_navsel_src_t *s = &self->navsel.src[k];
         const uint8_t changed = (uint8_t)(s->flags ^ s->flags_announced);
+        if (changed == 0u || (s->t_text_us != 0u && self->t_last_us - s->t_text_us < DP_NAVSEL_TEXT_US)) {
+            continue; /* nothing new, or inside the interval: announced when it ends */
+        }
         for (b = 0u; b < 4u; ++b) {
             if (changed & (1u << b)) {
                 char text[64];
@@ -585,6 +589,7 @@ static void announce_nav_sources(dp_node_t *self)
             }
         }
         s->flags_announced = s->flags;
+        s->t_text_us = (self->t_last_us == 0u) ? 1u : self->t_last_us;
     }
 }
 

@@ -45,6 +45,10 @@ typedef struct {
     dp_real_t ramp_yaw_rad_s;  /**< (NAV_YRAMP) same for heading, rad/s, [1e-4, 1]; default 0.0035 (0.2 deg/s) */
 } dp_navsel_cfg_t;
 
+/** Shortest interval between two announcements of one source's conditions, us: a change inside it is announced
+ *  when it ends, if the conditions still differ from the announced ones (a flap inside it is never announced). */
+#define DP_NAVSEL_TEXT_US 1000000u
+
 /** Per-source condition bits (dp_navsel_src_t.flags; the MAVLink adapter names the source on every change). */
 #define DP_NAVSEL_F_FROZEN   (1u << 0) /**< its position or heading is declared frozen */
 #define DP_NAVSEL_F_JUMP     (1u << 1) /**< its last position or heading failed the jump gate */
@@ -62,6 +66,7 @@ typedef struct {
     uint8_t in_pos, in_att;              /**< 1: in the blend */
     uint8_t flags;                       /**< DP_NAVSEL_F_* now */
     uint8_t flags_announced;             /**< DP_NAVSEL_F_* the MAVLink adapter last announced */
+    uint64_t t_text_us;                  /**< time of that announcement (at most one per DP_NAVSEL_TEXT_US) */
     uint32_t n_ok;                       /**< samples accepted by its monitor */
     uint32_t n_rejected;                 /**< samples rejected by its monitor (jump, frozen) */
 } dp_navsel_src_t;
