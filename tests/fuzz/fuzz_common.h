@@ -11,10 +11,12 @@
 
 static dp_node_t g_fz_node;
 
-static void fz_init(uint8_t sign)
+/* nav2_compid: 0, or the component of a second nav source (dp_node_navsel.h) */
+static void fz_init_nav(uint8_t sign, uint8_t nav2_compid)
 {
     dp_node_cfg_t cfg;
     dp_node_default_cfg(&cfg);
+    cfg.nav2_compid = nav2_compid;
     cfg.datum_set = 1;
     cfg.datum_lat_e7 = 595000000;
     cfg.datum_lon_e7 = 105000000;
@@ -27,6 +29,11 @@ static void fz_init(uint8_t sign)
     if (dp_node_init(&g_fz_node, &cfg, 1000u) != DP_OK) {
         abort();
     }
+}
+
+static void fz_init(uint8_t sign)
+{
+    fz_init_nav(sign, 0u);
 }
 
 /* Every frame and byte the node emits: CAN frames with the right CRC and bounded values; MAVLink whole packets. */

@@ -2,7 +2,9 @@
  *  bit 0 = 0: raw bytes, fed in chunks whose sizes come from the input (the parser sees any split);
  *  bit 0 = 1: records [msgid selector, payload length, payload...] framed by the harness into valid MAVLink 2
  *             packets (right CRC-extra), so the fuzzer reaches every handler (nav, params, commands, set mode);
- *  bits 1-2: signing off / required / required + outgoing (unsigned writes must then be refused).
+ *  bits 1-2: signing off / required / required + outgoing (unsigned writes must then be refused);
+ *  bit 3: two nav sources (NAV2_COMPID = 191: framed records whose selector byte has bit 7 set come from
+ *         component 191, source B; the others from 190, source A).
  * Ticks are interleaved; invariants: fz_check_and_drain(). */
 #include "fuzz_common.h"
 #include "common/mavlink.h"
@@ -29,7 +31,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         return 0;
     }
     mode = data[0];
-    fz_init((uint8_t)((mode >> 1) % 3u));
+    fz_init_nav((uint8_t)((mode >> 1) % 3u), (mode & 8u) ? 191u : 0u);
     memset(&st, 0, sizeof(st));
     while (k < size) {
         if (!(mode & 1u)) {
@@ -43,11 +45,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         } else {
             const mavlink_msg_entry_t *e;
             uint8_t len;
+            uint8_t compid;
             if (k + 2 > size) {
                 break;
             }
             memset(&msg, 0, sizeof(msg));
             msg.msgid = k_ids[data[k] % (sizeof(k_ids) / sizeof(k_ids[0]))];
+            compid = (data[k] & 0x80u) ? 191u : 190u;
             len = data[k + 1];
             k += 2;
             if (len > size - k) {
@@ -62,7 +66,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
             memcpy(_MAV_PAYLOAD_NON_CONST(&msg), data + k, len);
             k += len;
-            (void)mavlink_finalize_message_buffer(&msg, 255, 190, &st, len, len, e->crc_extra);
+            (void)mavlink_finalize_message_buffer(&msg, 255, compid, &st, len, len, e->crc_extra);
             const uint16_t n = mavlink_msg_to_send_buffer(buf, &msg);
             (void)dp_node_rx_mavlink(&g_fz_node, buf, n, t);
         }
