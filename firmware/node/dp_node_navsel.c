@@ -200,7 +200,8 @@ static int select_pos(dp_node_t *self, uint64_t t_us)
         }
         if (best < 0) {
             ns->dr_pos = 0u;
-            return 0; /* nothing to give: nav goes stale */
+            ns->mask_pos = 0u; /* nothing to give: nav goes stale; the first source back is taken as it is */
+            return 0;
         } else {
             const dp_mon_t *mk = src_mon(self, (unsigned)best);
             dp_vec3_t v_ned;
@@ -213,9 +214,10 @@ static int select_pos(dp_node_t *self, uint64_t t_us)
             mask = MASK_DR;
         }
     }
-    /* bumpless: a change of the set moves the offset, not the output (back from the reckoning: none) */
+    /* bumpless: a change of the set moves the offset, not the output (back from the reckoning or from no output:
+     * none, the fixes are taken as they are) */
     if (ns->have_out_pos && mask != ns->mask_pos) {
-        if (ns->mask_pos == MASK_DR) {
+        if (ns->mask_pos == MASK_DR || ns->mask_pos == 0u) {
             ns->b_x_m = DP_R(0.0);
             ns->b_y_m = DP_R(0.0);
         } else {
@@ -321,6 +323,7 @@ static int select_att(dp_node_t *self, uint64_t t_us)
         }
         if (best < 0) {
             ns->dr_att = 0u;
+            ns->mask_att = 0u;
             return 0;
         }
         psi = src_mon(self, (unsigned)best)->eta_dr[2];
@@ -329,7 +332,8 @@ static int select_att(dp_node_t *self, uint64_t t_us)
         mask = MASK_DR;
     }
     if (ns->have_out_att && mask != ns->mask_att) {
-        ns->b_psi_rad = (ns->mask_att == MASK_DR) ? DP_R(0.0) : dp_wrap_pi(ns->out_psi_rad - psi);
+        const int fresh_start = ns->mask_att == MASK_DR || ns->mask_att == 0u;
+        ns->b_psi_rad = fresh_start ? DP_R(0.0) : dp_wrap_pi(ns->out_psi_rad - psi);
         ns->n_switch++;
     }
     ns->mask_att = mask;
