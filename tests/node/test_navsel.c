@@ -384,6 +384,28 @@ static void test_both_frozen_dead_reckoning(void **state)
     assert_true(n->alarms & DP_NODE_ALARM_NAV_TIMEOUT);
 }
 
+/* Both sources silent until nav times out (STANDBY), then back 5 m further north: the first sample back (A's) is
+ * taken as it is (no offset carried over from the last output before the loss), B then joins bumplessly. */
+static void test_total_loss_no_stale_offset(void **state)
+{
+    (void)state;
+    world_t w;
+    dp_node_t *n = engage_two(&w, 27);
+    w.silent[0] = w.silent[1] = 1;
+    for (int k = 0; k < 30; ++k) {
+        world_tick(n, &w);
+    }
+    assert_int_equal(n->mode, DP_NODE_MODE_STANDBY);
+    w.silent[0] = w.silent[1] = 0;
+    w.off[0] += 450;
+    w.off[1] += 450;
+    world_tick(n, &w);
+    assert_float_equal((double)n->nav.x_m, x_of(&w, 0), JITTER);
+    assert_true(n->navsel.src[0].in_pos && n->navsel.src[1].in_pos);
+    assert_true(run_max_step(n, &w, 30) <= RAMP_STEP + JITTER);
+    assert_float_equal((double)n->nav.x_m, 0.5 * (x_of(&w, 0) + x_of(&w, 1)), JITTER);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -395,6 +417,7 @@ int main(void)
         cmocka_unit_test(test_disagree_disappear_reappear),
         cmocka_unit_test(test_one_disappears_other_reappears),
         cmocka_unit_test(test_both_frozen_dead_reckoning),
+        cmocka_unit_test(test_total_loss_no_stale_offset),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
