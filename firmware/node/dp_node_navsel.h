@@ -23,9 +23,12 @@
  *   two sources in the blend farther apart than dis_m (dis_yaw_rad), or a usable source held out because it
  *   disagrees with the output: DP_NODE_ALARM_NAV_DISAGREE (both stay in: with two references the node cannot
  *   tell which one is wrong; the operator deselects one);
+ *   a source out of the blend because its monitor rejects it or it fell silent has its reckoning set to the output
+ *   every tick (dp_mon_nav_anchor): its gate judges it against the other reference when it comes back;
  *   no source in the blend: the dead reckoning of the source accepted last stands in (up to mon.dr_max_s:
  *   DP_NODE_ALARM_NAV_DR), then nav goes stale (hold) and times out (STANDBY) as with one source; the first source
- *   back is taken as it is (b = 0: its fixes are better than the reckoning).
+ *   back after the reckoning or a total loss is taken as it is (b = 0: its fixes are better than either).
+ * Cost per sample and per tick: constant (loops over DP_NAVSEL_MAX sources, one square root per source).
  */
 #ifndef DP_NODE_NAVSEL_H
 #define DP_NODE_NAVSEL_H
