@@ -281,6 +281,32 @@ void dp_mon_nav_set_active(dp_mon_t *self, int on)
     self->nav_active = on ? 1u : 0u;
 }
 
+void dp_mon_nav_follow(dp_mon_t *self, const dp_mon_t *lead)
+{
+    if (self == NULL || lead == NULL || !self->initialised) {
+        return;
+    }
+    self->cfg = lead->cfg;
+    self->thrust_acts = lead->thrust_acts;
+}
+
+void dp_mon_nav_anchor(dp_mon_t *self, const dp_vec3_t eta, const dp_vec3_t nu, int pos, int att)
+{
+    if (self == NULL || eta == NULL || nu == NULL || !self->initialised) {
+        return;
+    }
+    if (pos) {
+        self->eta_dr[0] = eta[0];
+        self->eta_dr[1] = eta[1];
+        self->nu_dr[0] = nu[0];
+        self->nu_dr[1] = nu[1];
+    }
+    if (att) {
+        self->eta_dr[2] = dp_wrap_pi(eta[2]);
+        self->nu_dr[2] = nu[2];
+    }
+}
+
 int dp_mon_dr_valid(const dp_mon_t *self, const dp_mon_src_t *src, uint64_t t_us)
 {
     if (self == NULL || src == NULL || !src->have || !src->rejecting) {
@@ -367,7 +393,8 @@ dp_mon_nav_verdict_t dp_mon_nav_pos(dp_mon_t *self, dp_real_t x_m, dp_real_t y_m
     dx = x_m - self->eta_dr[0];
     dy = y_m - self->eta_dr[1];
     if (frozen_test(self, s, raw, 4u, t_us, s->t_acc_us,
-                    self->att.frozen || DP_SQRT(dx * dx + dy * dy) > self->cfg.freeze_dx_m, self->cfg.freeze_long_s)) {
+                    self->att.frozen || DP_SQRT(dx * dx + dy * dy) > self->cfg.freeze_dx_m || self->peer_live,
+                    self->cfg.freeze_long_s)) {
         return reject(s, DP_MON_NAV_FROZEN);
     }
     a = age_s(t_us, s->t_acc_us);
