@@ -4,7 +4,10 @@
  *
  * Every core module includes this file first. It fixes three things for the whole firmware:
  *  - dp_real_t, the one scalar type of the controller (float32 by default, double with -DDP_REAL_DOUBLE=1),
- *    with the matching libm names (DP_SIN, DP_SQRT, ...) and the literal macro DP_R();
+ *    with the matching math functions (DP_SIN, DP_SQRT, ...) and the literal macro DP_R(): in double the C
+ *    library's; in float the C library's sqrtf, fabsf, floorf, fmodf (exact by IEEE 754 / C99) and holdfast's own
+ *    dp_sinf, dp_cosf, dp_atanf, dp_atan2f, dp_powf, dp_expf, dp_logf (dp_mathf.h), which give the same bits on
+ *    every IEEE single-precision target where the C libraries differ in the last bit;
  *  - dp_status_t, the one status type: 0 is success, each negative value a distinct error;
  *  - the compile-time maxima that size every static array (no malloc, no VLAs anywhere in the core).
  *
@@ -17,6 +20,8 @@
 #include <stdint.h>
 #include <stddef.h>
 #include <math.h>
+
+#include "dp_mathf.h"
 
 /* ---------------------------------------------------------------------------------------------------------------- */
 /* Scalar type                                                                                                       */
@@ -45,15 +50,16 @@ typedef double dp_real_t;
 #else
 typedef float dp_real_t;
 #define DP_R(x) (x##f)
-#define DP_SIN sinf
-#define DP_COS cosf
-#define DP_ATAN atanf
-#define DP_ATAN2 atan2f
+/* the functions IEEE 754 does not round exactly are holdfast's own (dp_mathf.h): the same bits on every target */
+#define DP_SIN dp_sinf
+#define DP_COS dp_cosf
+#define DP_ATAN dp_atanf
+#define DP_ATAN2 dp_atan2f
 #define DP_SQRT sqrtf
 #define DP_FABS fabsf
-#define DP_POW powf
-#define DP_EXP expf
-#define DP_LOG logf
+#define DP_POW dp_powf
+#define DP_EXP dp_expf
+#define DP_LOG dp_logf
 #define DP_FLOOR floorf
 #define DP_FMOD fmodf
 #define DP_REAL_EPS 1.1920929e-07f
