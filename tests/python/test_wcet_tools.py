@@ -134,7 +134,15 @@ def test_symcheck_rejects_heap_stdio_and_double(tmp_path: Path) -> None:
     good.write_text("float k(float x) { return x * 2.5f; }\n")
     subprocess.run(["arm-none-eabi-gcc", *ARM, "-c", str(good), "-o", str(tmp_path / "good.o")], check=True)
     r3 = symcheck.check(tmp_path / "good.o")
-    assert not r3["forbidden"] and not r3["f64"]
+    assert not r3["forbidden"] and not r3["f64"] and not r3["fused"]
+    # an inexact float libm call and a fused multiply-add (the target's bits would differ from the host's)
+    fl = tmp_path / "fl.c"
+    fl.write_text("#include <math.h>\nfloat s(float x) { return sinf(x) + sqrtf(x); }\n"
+                  "float f(float a, float b, float c) { return fmaf(a, b, c); }\n")
+    subprocess.run(["arm-none-eabi-gcc", *ARM, "-c", str(fl), "-o", str(tmp_path / "fl.o")], check=True)
+    r4 = symcheck.check(tmp_path / "fl.o")
+    assert r4["forbidden"] == {"libm-float": ["sinf"]}
+    assert any("vfma.f32" in h for h in r4["fused"])  # type: ignore[union-attr]
 
 
 # ---- stack analysis -------------------------------------------------------------------------------------------

@@ -7,10 +7,14 @@ FILE is a static library or object (its undefined references are what it would p
 it brings) or a linked image (everything that was linked). Two independent checks per file:
 
   symbols      no malloc/free family or sbrk (heap), no printf/puts family (stdio), no double-precision
-               soft-float helper (__aeabi_dadd, __aeabi_f2d, __adddf3, ...), no double libm entry (sin, pow, ...)
+               soft-float helper (__aeabi_dadd, __aeabi_f2d, __adddf3, ...), no double libm entry (sin, pow, ...),
+               no float libm entry that IEEE 754 does not round exactly (sinf, powf, atan2f, ... and newlib's
+               __ieee754_/__kernel_ internals): the float build uses the core's own dp_sinf, dp_powf, ...
+               (firmware/core/dp_mathf.h), which give the host's bits; sqrtf, fabsf, floorf, fmodf are exact
   disassembly  no instruction that operates on double precision (any ``.f64`` form: the single-precision FPUs
                of the M4F and the M7 targets have none, so the assembler could only emit them for an FPU we do
-               not target, but the check does not rely on that)
+               not target, but the check does not rely on that), and no fused multiply-add (vfma, vfms, vfnma,
+               vfnms): one rounding instead of two would part the target's results from the host's
 
 Exit status 1 with the list of offenders if anything is found. ``--selftest`` is not needed: the Python tests
 build an object that uses malloc, printf and a double and check that this script rejects it.
@@ -40,8 +44,11 @@ FORBIDDEN = {
     "double-libm": re.compile(r"^(__ieee754_)?(sin|cos|tan|asin|acos|atan|atan2|sqrt|pow|exp|exp2|log|log2|"
                               r"log10|floor|ceil|fmod|fabs|hypot|round|trunc|sinh|cosh|tanh|cbrt|frexp|ldexp|"
                               r"scalbn|copysign|modf|nearbyint|rint)$"),
+    "libm-float": re.compile(r"^(__ieee754_|__kernel_)?(sin|cos|tan|asin|acos|atan|atan2|pow|exp|exp2|expm1|log|"
+                             r"log2|log10|log1p|hypot|sinh|cosh|tanh|cbrt|sincos|rem_pio2)f$"),
 }
 F64 = re.compile(r"\.f64\b|\.f32\.f64\b|\.f64\.")
+FUSED = re.compile(r"^vfn?m[as]\b")
 
 
 def tool(name: str) -> str:
@@ -63,8 +70,9 @@ def symbols(path: Path) -> tuple[set[str], set[str]]:
     return undef - defined, defined
 
 
-def f64_instructions(path: Path) -> list[str]:
-    """Disassembled instructions operating on double precision, as 'function: instruction' strings."""
+def f64_instructions(path: Path, rx: re.Pattern[str] = F64) -> list[str]:
+    """Disassembled instructions whose mnemonic matches rx (default: those operating on double precision), as
+    'function: instruction' strings."""
     out = subprocess.run([tool("objdump"), "-d", "--no-show-raw-insn", str(path)], capture_output=True, text=True,
                          check=True).stdout
     hits = []
@@ -77,7 +85,7 @@ def f64_instructions(path: Path) -> list[str]:
         if ":\t" in line:
             insn = line.split(":\t", 1)[1].strip()
             mnemonic = insn.split(None, 1)[0] if insn else ""
-            if F64.search(mnemonic):
+            if rx.search(mnemonic):
                 hits.append(f"{func}: {insn}")
     return hits
 
@@ -90,8 +98,9 @@ def check(path: Path) -> dict[str, object]:
     found = {cat: sorted(n for n in names if rx.match(n)) for cat, rx in FORBIDDEN.items()}
     found = {k: v for k, v in found.items() if v}
     f64 = f64_instructions(path)
+    fused = f64_instructions(path, FUSED)
     return {"file": str(path), "kind": "image" if image else "library", "forbidden": found, "f64": f64,
-            "external": sorted(undef) if not image else [], "n_defined": len(defined)}
+            "fused": fused, "external": sorted(undef) if not image else [], "n_defined": len(defined)}
 
 
 def main() -> int:
@@ -104,8 +113,9 @@ def main() -> int:
     for r in results:
         fb = r["forbidden"]
         f64 = r["f64"]
-        assert isinstance(fb, dict) and isinstance(f64, list)
-        status = "ok" if not fb and not f64 else "FORBIDDEN"
+        fused = r["fused"]
+        assert isinstance(fb, dict) and isinstance(f64, list) and isinstance(fused, list)
+        status = "ok" if not fb and not f64 and not fused else "FORBIDDEN"
         ext = r["external"]
         extra = f"; pulls in: {' '.join(ext)}" if ext else ""  # type: ignore[arg-type]
         print(f"symcheck {status}: {r['file']} ({r['kind']}, {r['n_defined']} symbols){extra}")
@@ -113,11 +123,13 @@ def main() -> int:
             print(f"  {cat}: {' '.join(names)}")
         for h in f64[:20]:
             print(f"  double-precision instruction: {h}")
-        bad += bool(fb or f64)
+        for h in fused[:20]:
+            print(f"  fused multiply-add: {h}")
+        bad += bool(fb or f64 or fused)
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps(results, indent=1))
-    print(f"symcheck: {len(results)} files checked, {bad} with heap/stdio/double-precision code")
+    print(f"symcheck: {len(results)} files checked, {bad} with heap/stdio/double-precision/inexact-libm/fused code")
     return 1 if bad else 0
 
 
