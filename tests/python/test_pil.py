@@ -35,10 +35,11 @@ def _pil(scn, **kw) -> PilLink:
 
 def test_pil_thruster_lost_matches_in_process_float() -> None:
     """THR1 stops answering at 10 s: the board declares it lost, reallocates, and the ship follows the in-process
-    float node's trajectory; no period is missed; the stop puts four disabled zero commands on the bus."""
+    float node's trajectory bit for bit; no period is missed; the stop puts four disabled zero commands on the bus."""
     scn = load_scenario(SCN, {"duration_s": 30.0})
     plan = WirePlan([WireFault("thruster_silent", 10.0, thruster=0)])
-    ref_link = WireLink(scn.ctrl_cfg, len(scn.specs), "float", can_kind="virtual", plan=plan)
+    # the board's datum policy (first fix), so that both nodes work in the same local frame
+    ref_link = WireLink(scn.ctrl_cfg, len(scn.specs), "float", can_kind="virtual", plan=plan, node_datum=False)
     try:
         ref = sim.run(scn, link=ref_link, variant="float")
         ref_texts = [t for _, t in ref_link.world.op.statustexts]
@@ -58,8 +59,9 @@ def test_pil_thruster_lost_matches_in_process_float() -> None:
     assert texts == ref_texts
     assert meas["missed"] == 0 and meas["lost"] == 0 and meas["refused"] == 0
     assert np.all(np.isfinite(res.eta))
-    # the same node, the target's float arithmetic: the trajectories agree to well under a millimetre
-    assert float(np.max(np.abs(res.eta[:, :2] - ref.eta[:, :2]))) < 1e-3
+    # the same node, the same float32 arithmetic (dp_mathf.c instead of two C libraries): bit for bit
+    assert np.array_equal(res.eta, ref.eta)
+    assert np.array_equal(res.out["tau_c"], ref.out["tau_c"])
     # every metric within the replay conformance's tolerance of the in-process float run
     bad = [c for c in compare_metrics(metrics.from_result(ref), metrics.from_result(res)) if not c["ok"]]
     assert not bad, bad

@@ -8,9 +8,12 @@ For each scenario: the same world, sea and seed twice, once with the node compil
 (``--transport virtual --variant float``: cffi, python-can virtual bus, in-memory MAVLink) and once with the
 node's board image in QEMU (``--transport pil``). Every metric of metrics.json is compared with the tolerance of
 the replay conformance (tools/wcet/budget.toml [conformance]: |pil - host| <= atol + rtol |host|, rtol = 1e-4;
-atol per metric: holdfast_sil.transport.pil.METRIC_ATOL). Writes report.json and report.md; exits 1 when a
-period was missed, the board did not stop cleanly, or a budget of [pil] is exceeded; metrics outside the
-tolerance are reported as a goal not met (a free run parts after a sliding-mode sign flip: docs/pil.md, D-PIL-2).
+atol per metric: holdfast_sil.transport.pil.METRIC_ATOL), and the ship's trajectory and tau_c bit for bit (the
+float build computes its elementary functions itself, firmware/core/dp_mathf.c, so both builds round alike:
+docs/pil.md, D-PIL-2). Both nodes take their local datum from the first position fix, as the board does. Writes
+report.json and report.md; exits 1 when a period was missed, the board did not stop cleanly, a metric is outside
+the tolerance or a budget of [pil] is exceeded; runs that are within tolerance but not bit-identical are reported
+as a goal not met.
 """
 
 from __future__ import annotations
@@ -55,7 +58,8 @@ def run_pair(name: str, duration_s: float | None, elf: Path, shift: int) -> dict
     over = {"duration_s": duration_s} if duration_s else None
     scn = load_scenario(name, over)
     n = len(scn.specs)
-    ref_link = WireLink(scn.ctrl_cfg, n, "float", can_kind="virtual")
+    # the board takes its datum from the first fix (no datum parameter): the reference node does the same
+    ref_link = WireLink(scn.ctrl_cfg, n, "float", can_kind="virtual", node_datum=False)
     try:
         ref_res = sim.run(scn, link=ref_link, variant="float")
         ref = metmod.from_result(ref_res)
@@ -90,7 +94,10 @@ def divergence(ref: Any, pil: Any) -> dict[str, Any]:
     k = int(bad[0]) if bad.size else None
     de = np.abs(pil.eta - ref.eta)
     upto = slice(0, k if k is not None else len(ref.t))
-    return {"first_step_outside": k, "t_first_outside_s": None if k is None else float(ref.t[k]),
+    # bit for bit: the same node in the same float32 arithmetic (dp_mathf.c: no C library in the results)
+    ne = np.flatnonzero((pil.out["tau_c"] != ref.out["tau_c"]).any(axis=1) | (pil.eta != ref.eta).any(axis=1))
+    return {"identical": not ne.size, "first_step_different": int(ne[0]) if ne.size else None,
+            "first_step_outside": k, "t_first_outside_s": None if k is None else float(ref.t[k]),
             "max_pos_diff_m": float(de[:, :2].max()), "max_heading_diff_deg": float(np.degrees(de[:, 2].max())),
             "max_pos_diff_before_m": float(de[upto, :2].max()) if k != 0 else 0.0}
 
@@ -126,9 +133,12 @@ def main() -> int:
         r["comparison"] = compare_metrics(r["host_float"], r["pil"], rtol)
         bad = [c for c in r["comparison"] if not c["ok"]]
         r["metrics_within_tolerance"] = not bad
-        if bad:  # the issue's goal, reported; a free run parts at a sliding-mode sign flip (D-PIL-2), not a failure
-            goals_missed.append(f"{name}: {len(bad)} of {len(r['comparison'])} metrics outside the replay tolerance "
-                                f"(tau_c first outside at t = {r['divergence']['t_first_outside_s']} s)")
+        if bad:  # issue 13's goal (D-PIL-2): met since the float build has its own elementary functions
+            failures.append(f"{name}: {len(bad)} of {len(r['comparison'])} metrics outside the replay tolerance "
+                            f"(tau_c first outside at t = {r['divergence']['t_first_outside_s']} s)")
+        if not r["divergence"]["identical"]:
+            goals_missed.append(f"{name}: the runs are not bit-identical (first difference at period "
+                                f"{r['divergence']['first_step_different']})")
         if r["measured"].get("exit_code") != 0 or r["measured"].get("stop_frames") != 4:
             failures.append(f"{name}: board exit {r['measured'].get('exit_code')}, "
                             f"{r['measured'].get('stop_frames')} stop frames")
@@ -169,6 +179,8 @@ def main() -> int:
             lines.append(f"| {c['metric']} | {fmt(c['host_float'])} | {fmt(c['pil'])} | {fmt(c['diff'])} | "
                          f"{fmt(c['tol'])} | {'yes' if c['ok'] else 'NO'} |")
         dv = r["divergence"]
+        lines += ["", "bit-identical (ship trajectory and tau_c, every period): "
+                      + ("yes" if dv["identical"] else f"no, first difference at period {dv['first_step_different']}")]
         lines += ["", f"free runs part: tau_c first outside the per-step replay tolerance at t = "
                       f"{dv['t_first_outside_s']} s (period {dv['first_step_outside']}); position difference "
                       f"{dv['max_pos_diff_before_m']:.2e} m before it, {dv['max_pos_diff_m']:.3f} m at most over the "

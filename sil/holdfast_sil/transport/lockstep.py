@@ -64,9 +64,12 @@ class WireLink(ControllerLink):
                  gcs: str | None = None, cmd_timeout_s: float = 0.5, engage: bool = True,
                  node_params: dict[str, float] | None = None, f_max_N: Sequence[float] | None = None,
                  handshake_timeout_s: float = 5.0, engage_timeout_s: float = 20.0,
-                 step_setpoint: bool = True, realtime: bool = False) -> None:
+                 step_setpoint: bool = True, realtime: bool = False, node_datum: bool = True) -> None:
         self.core = load_core(variant)
-        self.node = NodeCore(ctrl_cfg, T0_US, variant, datum=datum, params=run_node_params(node_params, step_setpoint))
+        # node_datum False: the node takes its local frame's datum from the first position fix, as a board
+        # without a configured datum does (the PIL image; tools/wcet/pil.py compares with it)
+        self.node = NodeCore(ctrl_cfg, T0_US, variant, datum=datum if node_datum else None,
+                             params=run_node_params(node_params, step_setpoint))
         if self.node.n_thr != n_thr:
             raise LinkError(f"node configured for {self.node.n_thr} thrusters, the world has {n_thr}")
         self.n_thr = n_thr
