@@ -2,7 +2,7 @@
 #
 #   make vectors              regenerate tests/vectors/ from tests/ref/reference.py (commit the result)
 #   make test-vectors         check the committed vectors against a fresh generation; NITSM linear stability
-#   make test-core-fastmath   test_math against dp_math.o / dp_model.o built with -ffinite-math-only
+#   make test-core-fastmath   test_math against dp_math.o / dp_model.o / dp_mathf.o built with -ffinite-math-only
 #
 # tests/ref/nav_ref.py writes the navigation estimator's nav_*.txt (tests/c/test_nav.c).
 # The C tests (tests/c/test_{math,observer,ads,law}.c) and tests/python/test_core_vectors.py read the files.
@@ -22,7 +22,8 @@ test-vectors: | deps
 	$(PY) tests/ref/nitsm_linear.py --check
 
 # dp_isfinite is a bit test so that -ffinite-math-only cannot fold it away: prove it on the real objects.
-FASTMATH_SRC := dp_math dp_model
+# (dp_mathf: the float build's sin, cos, pow that dp_math calls; its special values are bit tests as well)
+FASTMATH_SRC := dp_math dp_model dp_mathf
 FASTMATH_VARIANTS := float double
 
 # $(1) = float | double
