@@ -13,7 +13,7 @@
  * sqrt, fabs, floor and fmod stay the C library's: IEEE 754 and C99 make them exact.
  *
  * Contract, every function: no double-precision arithmetic, no table beyond the 256 bits of 2/pi the argument
- * reduction reads, no state, no loop (cost bounded by a fixed number of operations, stated per function), no
+ * reduction reads and atan's four breakpoint values (float pairs), no state, no loop (cost bounded by a fixed number of operations, stated per function), no
  * errno, no floating-point exception is relied on. Accuracy over every finite input is measured against the C
  * library's double functions by tests/c/test_mathf.c (docs/pil.md gives the figures). A NaN input returns that
  * NaN made quiet (its payload kept); an invalid operation (sin(+-Inf), pow(-2, 0.5), log(-1)) returns the
@@ -37,7 +37,7 @@ float dp_cosf(float x);
 
 /**
  * atan(x) in [-pi/2, pi/2]. Reduction of |x| to |t| <= 7/16 by one of atan(1/2), pi/4, atan(3/2), pi/2 (each a
- * float pair hi + lo) and one division, then a degree-13 odd polynomial. atan(+-0) = +-0, atan(+-Inf) = +-pi/2.
+ * float pair hi + lo) and one division, then a degree-11 odd polynomial. atan(+-0) = +-0, atan(+-Inf) = +-pi/2.
  * Cost: at most one division and 16 float operations.
  */
 float dp_atanf(float x);
