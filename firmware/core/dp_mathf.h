@@ -13,8 +13,8 @@
  * sqrt, fabs, floor and fmod stay the C library's: IEEE 754 and C99 make them exact.
  *
  * Contract, every function: no double-precision arithmetic, no table beyond the 256 bits of 2/pi the argument
- * reduction reads and atan's four breakpoint values (float pairs), no state, no loop (cost bounded by a fixed number of operations, stated per function), no
- * errno, no floating-point exception is relied on. Accuracy over every finite input is measured against the C
+ * reduction reads and atan's four breakpoint values (float pairs), no state, no loop (cost bounded by a fixed
+ * number of operations, stated per function), no errno, no floating-point exception is relied on. Accuracy over every finite input is measured against the C
  * library's double functions by tests/c/test_mathf.c (docs/pil.md gives the figures). A NaN input returns that
  * NaN made quiet (its payload kept); an invalid operation (sin(+-Inf), pow(-2, 0.5), log(-1)) returns the
  * positive quiet NaN 0x7fc00000, whichever target computes it. Infinities, signed zeros and overflow follow C99
