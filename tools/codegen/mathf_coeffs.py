@@ -51,7 +51,7 @@ def fit_rounded(x: np.ndarray, powers: list[int], target: np.ndarray, weight: np
     for k in range(len(powers)):
         rest = powers[k:]
         basis = np.stack([x ** p for p in rest], axis=1)
-        t = target - sum(c * x ** p for c, p in zip(fixed, powers))
+        t = target - sum(c * x ** p for c, p in zip(fixed, powers[:k], strict=True))
         c = lawson(basis, t, weight)
         fixed.append(float(np.float32(c[0])))
     return np.array(fixed, dtype=np.float64)
