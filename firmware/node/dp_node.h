@@ -36,6 +36,7 @@
 #include "dp_types.h"
 #include "dp_ctrl.h"
 #include "dp_mon.h"
+#include "dp_node_navsel.h"
 
 /* ---------------------------------------------------------------------------------------------------------------- */
 /* Compile-time sizes                                                                                                */
@@ -156,9 +157,16 @@ typedef enum {
                                                   failure the others could not hold the filtered load plus margin
                                                   (the core's util_on / util_off hysteresis); the STATUSTEXT names
                                                   the thruster and the utilisation */
+#define DP_NODE_ALARM_EST_STALE    (1u << 14)/**< WAVE_FILTER only: the navigation estimator reports a stale source
+                                                  (DP_NAV_FLAG_POS_STALE / _HDG_STALE, at its stale_pos_s /
+                                                  stale_hdg_s): it predicts on its model; past est_max_us the node
+                                                  holds thrust, then goes to STANDBY (docs/node.md) */
+#define DP_NODE_ALARM_NAV_DISAGREE (1u << 15)/**< two nav sources (dp_node_navsel.h) disagree beyond NAV_DIS_M /
+                                                  NAV_DIS_YAW, or a usable source is held out of the blend because
+                                                  it disagrees with the output */
 /* Bits 8+ are not in the CAN status frame's 8-bit ALARMS signal: MAVLink (STATUSTEXT, HEARTBEAT / SYS_STATUS,
  * the node's counters) carries them. */
-#define DP_NODE_ALARM_COUNT        14
+#define DP_NODE_ALARM_COUNT        16
 
 /** Why a thruster is unavailable (dp_node_thr_t.reason), first cause found. */
 typedef enum {
@@ -194,6 +202,11 @@ typedef struct {
                                      in [dt, nav_timeout_us] */
     uint32_t nav_timeout_us;    /**< (param NAV_TMO_MS) nav older than this: STANDBY + alarm; default 2 s;
                                      in [nav_stale_us, 60 s] */
+    uint32_t est_max_us;        /**< WAVE_FILTER only (ctrl.nav.mode): how long the navigation estimator may
+                                     predict on its model alone; nav_stale_us and nav_timeout_us count from
+                                     there (hold thrust, then STANDBY), so a GNSS gap shorter than this is
+                                     bridged in AUTO; default 30 s; in [0, 600 s] (0: no bridging, the MEASURED
+                                     chain). Not a parameter (set by the port's configuration) */
     uint32_t fb_timeout_us;     /**< (param FB_TMO_MS) thruster feedback older than this: unavailable; default
                                      300 ms (3 feedback periods); in [dt, 10 s] */
     uint8_t fb_recover_n;       /**< (param FB_RECOVER_N) consecutive good feedback frames before a thruster that
@@ -212,6 +225,9 @@ typedef struct {
     uint8_t nav_sysid;          /**< (param NAV_SYSID) accept nav only from this system id; 0: from any (default 0) */
     uint8_t nav_compid;         /**< (param NAV_COMPID) accept nav only from this component id; 0: from any
                                      (default 0). With nav_sysid: the bound nav source */
+    uint8_t nav2_compid;        /**< (param NAV2_COMPID) component id of a second nav source B of system nav_sysid
+                                     (dp_node_navsel.h): 0 = none (default: one source, behaviour unchanged);
+                                     else != nav_compid. Structural (STANDBY only) */
     uint8_t sign_nav;           /**< (param SIGN_NAV) 1: nav (GLOBAL_POSITION_INT, ATTITUDE) must be signed, an
                                      unsigned fix is refused and counted (n_nav_unsigned); needs sign_require = 1.
                                      With sign_require = 1 the datum is never taken from an unsigned fix, whatever
@@ -247,6 +263,8 @@ typedef struct {
                                      non-critical alarm (a change inside it is announced when it ends, if it still
                                      holds); default 30 s; in [0, 600 s] */
     dp_mon_cfg_t mon;           /**< (params MON_*) thruster and nav monitors, dp_mon.h; checked by dp_mon_check_cfg */
+    dp_navsel_cfg_t navsel;     /**< (params NAV_DIS_M, NAV_DIS_YAW, NAV_RAMP, NAV_YRAMP) selection of two nav
+                                     sources, dp_node_navsel.h; used only when nav2_compid != 0 */
     uint8_t mon_reset_mask;     /**< (param MON_RESET) an action, not a setting: writing a thruster bit mask k (bit i:
                                      thruster i + 1) runs dp_node_mon_reset(node, k), the operator reset over
                                      MAVLink (signed when SIGN_REQUIRE); always reads 0 */
@@ -366,6 +384,9 @@ typedef struct {
     dp_node_mode_t mode_announced; /**< mode the MAVLink adapter last announced (STATUSTEXT on change) */
     uint32_t avail_prev;        /**< avail_mask of the previous tick (for STATUSTEXT on change) */
     uint8_t nav_invalid;        /**< bit 0: last position message rejected, bit 1: last attitude rejected */
+    uint64_t t_pos_fed_us;      /**< WAVE_FILTER: t_pos_us of the last position handed to the estimator as a
+                                     fresh sample (DP_MEAS_POS); a tick without a newer one flags none */
+    uint64_t t_att_fed_us;      /**< same for the heading (DP_MEAS_HDG) */
 
     /* counters (events, never errors of the call) */
     uint32_t n_time_backwards;  /**< calls refused: t_us earlier than a previous call */
@@ -411,6 +432,7 @@ typedef struct {
                                      (also in n_auth_refused) */
 
     dp_mon_t mon;               /**< thruster and nav monitors (dp_mon.h), fed every tick */
+    dp_navsel_t navsel;         /**< further nav sources and their selection (dp_node_navsel.h; nav2_compid) */
 } dp_node_t;
 
 /* ---------------------------------------------------------------------------------------------------------------- */

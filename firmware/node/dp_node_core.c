@@ -62,6 +62,9 @@ dp_status_t dp_node_validate_cfg(const dp_node_cfg_t *cfg)
     if (cfg->nav_stale_us < dt_us || cfg->nav_timeout_us < cfg->nav_stale_us || cfg->nav_timeout_us > 60000000u) {
         return DP_ERR_INVAL;
     }
+    if (cfg->est_max_us > 600000000u) {
+        return DP_ERR_INVAL;
+    }
     if (cfg->fb_timeout_us < dt_us || cfg->fb_timeout_us > 10000000u) {
         return DP_ERR_INVAL;
     }
@@ -102,6 +105,9 @@ dp_status_t dp_node_validate_cfg(const dp_node_cfg_t *cfg)
         return DP_ERR_INVAL;
     }
     if (dp_mon_check_cfg(&cfg->mon) != DP_OK) { /* monitors (dp_mon.h) */
+        return DP_ERR_INVAL;
+    }
+    if (dp_node_navsel_check_cfg(cfg) != DP_OK) { /* a second nav source (dp_node_navsel.h) */
         return DP_ERR_INVAL;
     }
     return DP_OK;
@@ -269,6 +275,10 @@ static void mon_nav_tick(dp_node_t *self, uint64_t t_us)
     dp_mon_t *m = &self->mon;
     const int dr_pos = self->nav.have_pos && dp_mon_dr_valid(m, &m->pos, t_us);
     const int dr_att = self->nav.have_att && dp_mon_dr_valid(m, &m->att, t_us);
+    if (dp_node_navsel_count(self) > 1u) {
+        dp_node_navsel_tick(self, t_us); /* two sources: their monitors and the selection */
+        return;
+    }
     if (dr_pos) {
         dp_vec3_t v_ned;
         dp_rot_mul(v_ned, m->eta_dr[2], m->nu_dr);
@@ -333,6 +343,12 @@ dp_status_t dp_node_mon_reset(dp_node_t *self, uint32_t thr_mask)
 dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7, dp_real_t vn_m_s,
                                  dp_real_t ve_m_s, uint64_t t_us)
 {
+    return dp_node_nav_position_src(self, 0u, lat_e7, lon_e7, vn_m_s, ve_m_s, t_us);
+}
+
+dp_status_t dp_node_nav_position_src(dp_node_t *self, unsigned k, int32_t lat_e7, int32_t lon_e7, dp_real_t vn_m_s,
+                                     dp_real_t ve_m_s, uint64_t t_us)
+{
     dp_real_t x;
     dp_real_t y;
     const dp_real_t vmax = self->cfg.ctrl.limits.speed_max_m_s;
@@ -365,6 +381,14 @@ dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7
         nav_invalid(self, 1u, 1);
         return DP_ERR_RANGE;
     }
+    if (dp_node_navsel_count(self) > 1u) { /* two sources: that source's monitor, then the selection */
+        const dp_status_t st = dp_node_navsel_pos(self, k, x, y, vn_m_s, ve_m_s, lat_e7, lon_e7, t_us);
+        if (st == DP_OK) {
+            dp_count(&self->n_nav_ok);
+            nav_invalid(self, 1u, 0);
+        }
+        return st;
+    }
     if (mon_nav_pos(self, x, y, vn_m_s, ve_m_s, lat_e7, lon_e7, t_us) != DP_OK) { /* monitor hook */
         return DP_ERR_RANGE;
     }
@@ -384,6 +408,12 @@ dp_status_t dp_node_nav_position(dp_node_t *self, int32_t lat_e7, int32_t lon_e7
 
 dp_status_t dp_node_nav_attitude(dp_node_t *self, dp_real_t yaw_rad, dp_real_t yawspeed_rad_s, uint64_t t_us)
 {
+    return dp_node_nav_attitude_src(self, 0u, yaw_rad, yawspeed_rad_s, t_us);
+}
+
+dp_status_t dp_node_nav_attitude_src(dp_node_t *self, unsigned k, dp_real_t yaw_rad, dp_real_t yawspeed_rad_s,
+                                     uint64_t t_us)
+{
     if (!dp_isfinite(yaw_rad) || !dp_isfinite(yawspeed_rad_s)) {
         dp_count(&self->n_nav_rejected);
         nav_invalid(self, 2u, 1);
@@ -393,6 +423,14 @@ dp_status_t dp_node_nav_attitude(dp_node_t *self, dp_real_t yaw_rad, dp_real_t y
         dp_count(&self->n_nav_rejected);
         nav_invalid(self, 2u, 1);
         return DP_ERR_RANGE;
+    }
+    if (dp_node_navsel_count(self) > 1u) {
+        const dp_status_t st = dp_node_navsel_att(self, k, yaw_rad, yawspeed_rad_s, t_us);
+        if (st == DP_OK) {
+            dp_count(&self->n_nav_ok);
+            nav_invalid(self, 2u, 0);
+        }
+        return st;
     }
     if (mon_nav_att(self, yaw_rad, yawspeed_rad_s, t_us) != DP_OK) { /* monitor hook */
         return DP_ERR_RANGE;
@@ -516,6 +554,7 @@ dp_status_t dp_node_core_init(dp_node_t *self, const dp_node_cfg_t *cfg, uint64_
         memset(self, 0, sizeof(*self));
         return st;
     }
+    dp_node_navsel_init(self);
     self->mode = DP_NODE_MODE_STANDBY;
     self->t_last_us = t_us;
     self->t_init_us = t_us;
@@ -532,11 +571,41 @@ dp_status_t dp_node_core_init(dp_node_t *self, const dp_node_cfg_t *cfg, uint64_
     return DP_OK;
 }
 
+/** 1: the controller runs the navigation estimator (dp_nav.h, WAVE_FILTER): it gets samples, not a state. */
+static int est_mode(const dp_node_t *self)
+{
+    return self->cfg.ctrl.nav.mode == DP_NAV_MODE_WAVE_FILTER;
+}
+
+/** WAVE_FILTER engage: position and heading no older than the estimator's own stale_pos_s / stale_hdg_s (a 1 Hz
+ *  GNSS is never within nav_stale_us all the time; the estimator is initialised from these samples). */
+static int est_fresh(const dp_node_t *self, uint64_t t_us)
+{
+    const dp_real_t us = DP_R(1e6);
+    if (!self->nav.have_pos || !self->nav.have_att || !self->datum_valid || t_us < self->nav.t_pos_us ||
+        t_us < self->nav.t_att_us) {
+        return 0;
+    }
+    return ((dp_real_t)(t_us - self->nav.t_pos_us) <= self->cfg.ctrl.nav.stale_pos_s * us) &&
+           ((dp_real_t)(t_us - self->nav.t_att_us) <= self->cfg.ctrl.nav.stale_hdg_s * us);
+}
+
 static void fill_ctrl_in(const dp_node_t *self, dp_ctrl_in_t *in)
 {
     unsigned i;
     memset(in, 0, sizeof(*in));
     nav_eta_nu(self, in->eta, in->nu);
+    if (est_mode(self)) {
+        /* WAVE_FILTER: flag only the kinds with a sample newer than the one last handed over (dp_ctrl.h
+         * meas_flags); the node's own nu (differenced speeds) is not a velocity sensor and is never flagged.
+         * Lags 0: the node time-stamps a sample when it arrives. */
+        if (self->nav.have_pos && self->nav.t_pos_us != self->t_pos_fed_us) {
+            in->meas_flags |= DP_MEAS_POS;
+        }
+        if (self->nav.have_att && self->nav.t_att_us != self->t_att_fed_us) {
+            in->meas_flags |= DP_MEAS_HDG;
+        }
+    }
     dp_vcopy(in->eta_d, self->sp);
     dp_vcopy(in->eta_d_dot, self->sp_rate);
     for (i = 0u; i < self->cfg.ctrl.alloc.n_thr; ++i) {
@@ -592,6 +661,8 @@ dp_status_t dp_node_set_mode(dp_node_t *self, dp_node_mode_t mode, uint64_t t_us
     if (st != DP_OK) {
         return DP_ERR_STATE;
     }
+    self->t_pos_fed_us = self->nav.t_pos_us; /* the estimator is initialised from these samples */
+    self->t_att_fed_us = self->nav.t_att_us;
     dp_vcopy(self->sp, in.eta);
     dp_vcopy(self->sp_target, in.eta);
     dp_vzero(self->sp_rate);
@@ -613,7 +684,7 @@ dp_node_engage_t dp_node_engage_check(const dp_node_t *self, uint64_t t_us)
     if (!self->datum_valid) {
         return DP_NODE_ENGAGE_NO_DATUM;
     }
-    if (!dp_node_nav_fresh(self, t_us)) {
+    if (!(est_mode(self) ? est_fresh(self, t_us) : dp_node_nav_fresh(self, t_us))) {
         return DP_NODE_ENGAGE_NO_NAV;
     }
     if (self->avail_mask == 0u) {
@@ -746,6 +817,13 @@ static dp_status_t run_auto(dp_node_t *self, uint64_t t_us)
     fill_ctrl_in(self, &in);
     st = dp_ctrl_step(&self->ctrl, &in, &self->out);
     self->ctrl_status = st;
+    if (est_mode(self)) {
+        /* each sample is handed over once, accepted or refused (a refused one must not refuse every tick) */
+        self->t_pos_fed_us = self->nav.t_pos_us;
+        self->t_att_fed_us = self->nav.t_att_us;
+        set_alarm(self, DP_NODE_ALARM_EST_STALE,
+                  (self->out.nav_flags & (DP_NAV_FLAG_POS_STALE | DP_NAV_FLAG_HDG_STALE)) != 0u);
+    }
     if (st == DP_OK || st == DP_ERR_NANINF || st == DP_ERR_RANGE) {
         /* DP_OK: this input's command (events in out.flags); NANINF/RANGE: the core's safe command (held) */
         for (i = 0u; i < self->cfg.ctrl.alloc.n_thr; ++i) {
@@ -803,6 +881,14 @@ dp_status_t dp_node_core_tick(dp_node_t *self, uint64_t t_us)
     /* 2. nav monitor (hook: dead reckoning stands in for rejected samples), nav freshness */
     mon_nav_tick(self, t_us);
     age = dp_node_nav_age_us(self, t_us);
+    if (est_mode(self) && age != UINT64_MAX) {
+        /* WAVE_FILTER: the estimator predicts through a gap (EST_STALE from its stale_pos_s / stale_hdg_s); the
+         * hold / STANDBY chain below starts est_max_us after the last sample */
+        age = (age > self->cfg.est_max_us) ? (age - self->cfg.est_max_us) : 0u;
+        if (self->mode != DP_NODE_MODE_AUTO && est_fresh(self, t_us)) {
+            self->alarms &= ~DP_NODE_ALARM_EST_STALE; /* STANDBY: cleared once nav is fresh again */
+        }
+    }
     if (age <= self->cfg.nav_stale_us) {
         self->alarms &= ~(DP_NODE_ALARM_NAV_STALE | DP_NODE_ALARM_NAV_TIMEOUT);
     } else {
