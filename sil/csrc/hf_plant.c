@@ -5,6 +5,7 @@
 #include "hf_plant.h"
 
 #include <math.h>
+#include <stddef.h>
 
 #define HF_PI 3.141592653589793
 #define HF_2PI 6.283185307179586
