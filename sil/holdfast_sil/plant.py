@@ -154,10 +154,12 @@ class CPlant:
     def period(self, n_sub: int, h: float, use_thr: bool, tau0: tuple[float, float, float],
                f_cmd: Any = None, alpha_cmd: Any = None) -> None:
         """n_sub physics steps of h (hf_plant_period); f_cmd, alpha_cmd: the controller's commands (use_thr)."""
+        fc, ac = self._fc, self._ac
         if use_thr:
-            fc, ac = f_cmd, alpha_cmd
-        else:
-            fc, ac = self._fc, self._ac
+            # copied (as the Python plant copies them into lists): the commands may be float32 (the float build)
+            n = self.n_thr
+            fc[0:n] = [f_cmd[i] for i in range(n)]
+            ac[0:n] = [alpha_cmd[i] for i in range(n)]
         err = self.lib.hf_plant_period(self.p, n_sub, h, 1 if use_thr else 0, tau0, fc, ac)
         if err:
             raise IndexError(f"environment: t = {self.t} s is past the precomputed grid")

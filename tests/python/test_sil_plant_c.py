@@ -21,13 +21,14 @@ pytestmark = pytest.mark.skipif(not plant.available(), reason="holdfast_sil._hf_
 FIELDS = ("t", "eta", "nu", "d", "tau_hull", "f_act", "alpha_act", "status")
 
 
-def _both(monkeypatch: pytest.MonkeyPatch, name: str, overrides: dict) -> tuple[sim.Result, sim.Result]:
+def _both(monkeypatch: pytest.MonkeyPatch, name: str, overrides: dict,
+          variant: str = "double") -> tuple[sim.Result, sim.Result]:
     scn = scenario.load_scenario(name, overrides)
     monkeypatch.setenv("HOLDFAST_PLANT", "python")
-    ref = sim.run(scn)
+    ref = sim.run(scn, variant=variant)
     monkeypatch.setenv("HOLDFAST_PLANT", "c")
     assert plant.available()
-    fast = sim.run(scn)
+    fast = sim.run(scn, variant=variant)
     return ref, fast
 
 
@@ -55,6 +56,12 @@ def test_runs_are_bit_identical_with_either_plant(monkeypatch, name, overrides):
     ref, fast = _both(monkeypatch, name, overrides)
     _assert_identical(ref, fast)
     assert np.all(np.isfinite(fast.eta)) and fast.t[-1] > 19.0
+
+
+def test_float_build_commands_are_taken_as_the_python_plant_takes_them(monkeypatch):
+    """The float build's commands are float32 arrays: both plants widen them to double the same way."""
+    ref, fast = _both(monkeypatch, "case2-ftc-ado-ads", {"duration_s": 20.0}, variant="float")
+    _assert_identical(ref, fast)
 
 
 def test_saturation_count_and_faults_match_step_by_step(monkeypatch):
