@@ -44,6 +44,11 @@ ALARM_THR_MON = 1 << 9
 ALARM_NAV_JUMP = 1 << 10
 ALARM_NAV_FROZEN = 1 << 11
 ALARM_NAV_DR = 1 << 12
+#: each bit's STATUSTEXT (dp_node_mav.c k_alarm_text), bit 0 first; a clear is "cleared: " + the text
+ALARM_TEXTS = ("nav stale: holding thrust", "nav timeout: standby", "nav input rejected", "thruster lost",
+               "no thruster available", "control input rejected", "thrust saturated", "unsigned write refused",
+               "parameter store fault", "thruster monitor: fault latched", "nav jump rejected", "nav frozen",
+               "nav dead reckoning")
 
 
 @dataclass
@@ -124,29 +129,78 @@ def _plan(r: Row, t_fault: float) -> WirePlan:
     return WirePlan(faults)
 
 
+def text_alarms(texts: list[str], alarms: int = 0) -> int:
+    """The alarm bits after the STATUSTEXTs ``texts`` (in arrival order), starting from ``alarms``: how a node in
+    another process is observed (its alarm bits are not on the wire; each raise and clear is a STATUSTEXT)."""
+    for text in texts:
+        for b, name in enumerate(ALARM_TEXTS):
+            if text == name:
+                alarms |= 1 << b
+            elif text == "cleared: " + name:
+                alarms &= ~(1 << b)
+    return alarms
+
+
+def _observe_daemon(link: Any, ticks: list[tuple[float, int, int, int]]) -> None:
+    """Log (t, alarms, availability, mode) once per period of a node in another process (``vcan-daemon``): the
+    alarms from its STATUSTEXTs, availability and mode from its CAN status frame. A period's entry is what arrived
+    before the period began, i.e. up to one period (0.1 s) after the node's tick: detection times read up to 0.1 s
+    longer than in process."""
+    inner = link.on_period
+    seen = [0, 0]  # texts read, alarm bits
+
+    def sample(t: float) -> None:
+        texts = link.world.op.statustexts
+        seen[1] = text_alarms([x for _, x in texts[seen[0]:]], seen[1])
+        seen[0] = len(texts)
+        st = link.world.drives.node_status
+        if st is not None:
+            ticks.append((t, seen[1], int(st["AVAIL_MASK"]), int(st["MODE"])))
+        if inner is not None:
+            inner(t)
+
+    link.on_period = sample
+
+
 def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
-            on_link: Callable[[WireLink], None] | None = None) -> dict[str, Any]:
-    """Run one row; returns its figures (see the module docstring)."""
+            on_link: Callable[[Any], None] | None = None,
+            overrides: dict[str, Any] | None = None, transport: str = "virtual") -> dict[str, Any]:
+    """Run one row; returns its figures (see the module docstring). overrides: scenario overrides on top of the
+    row's (e.g. ``{"initial.eta": [10.0, 10.0, 10.0]}``: start on station). transport: ``virtual`` (the node in
+    process, lockstep; its alarm bits read after every tick) or ``vcan-daemon`` (holdfastd on vcan0 in real time,
+    in the test VM; observed over the wire: :func:`_observe_daemon`)."""
     after = r.after_s if after_s is None else after_s
     dur = t_fault + after
-    over: dict[str, Any] = {"duration_s": dur}
+    over: dict[str, Any] = {"duration_s": dur, **(overrides or {})}
     if r.thr_faults:
         over["thrusters.faults"] = [{**f, "t_s": t_fault} for f in r.thr_faults]
     scn = scenario.load_scenario(SCENARIO, over)
-    link = WireLink(scn.ctrl_cfg, len(scn.specs), "double", can_kind="virtual", plan=_plan(r, t_fault))
     ticks: list[tuple[float, int, int, int]] = []
-    tick = link.node.tick
+    extra: dict[str, Any] = {}
+    if transport == "virtual":
+        link: Any = WireLink(scn.ctrl_cfg, len(scn.specs), "double", can_kind="virtual", plan=_plan(r, t_fault))
+        tick = link.node.tick
 
-    def logged_tick(t_us: int) -> int:
-        st = tick(t_us)
-        ticks.append((link.k * link.dt_s, link.node.alarms, link.node.avail_mask, link.node.mode))
-        return st
+        def logged_tick(t_us: int) -> int:
+            st = tick(t_us)
+            ticks.append((link.k * link.dt_s, link.node.alarms, link.node.avail_mask, link.node.mode))
+            return st
 
-    link.node.tick = logged_tick  # type: ignore[method-assign]
-    if on_link is not None:
-        on_link(link)
+        link.node.tick = logged_tick  # type: ignore[method-assign]
+        if on_link is not None:
+            on_link(link)
+    else:
+        from .link import make_link
+        link = make_link(transport, scn.ctrl_cfg, len(scn.specs), "double", plan=_plan(r, t_fault))
+        if on_link is not None:
+            on_link(link)
+        _observe_daemon(link, ticks)
     try:
         res = sim.run(scn, link=link)
+        if transport != "virtual":
+            link.stop()
+            extra = {"late_periods": link.late, "periods": link.k, "max_late_s": link.max_late_s,
+                     "stats": link.stats}
         texts = list(link.world.op.statustexts)
         counters = link.counters()
     finally:
@@ -191,7 +245,7 @@ def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
         "dfcmd_max_N": [float(x) for x in dfc],
         "texts": [t for _, t in texts],
         "counters": counters,
-        "single": r.single, "needs": r.needs, "has_alarm": bool(r.alarms),
+        "single": r.single, "needs": r.needs, "has_alarm": bool(r.alarms), "transport": transport, **extra,
     }
     return out
 

@@ -8,6 +8,6 @@ sh tests/vm/test_vcan_smoke.sh
 echo "== [vm] holdfastd: SIGTERM -> zero thrust"
 sh tests/vm/test_holdfastd_signal.sh
 echo "== [vm] pytest tests/vm"
-PYTHONPATH=sil${PYTHONPATH:+:$PYTHONPATH} .venv/bin/python -m pytest -q -s --color=no -p no:cacheprovider tests/vm \
-    ${HOLDFAST_VM_PYTEST_ARGS:-}
+# shellcheck disable=SC2086 # HOLDFAST_VM_PYTEST_ARGS: words
+sh tests/vm/run-pytest.sh tests/vm ${HOLDFAST_VM_PYTEST_ARGS:-}
 echo "== [vm] all VM tests passed in $(( $(date +%s) - start )) s"
