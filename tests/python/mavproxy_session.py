@@ -110,14 +110,23 @@ def tlog_messages(path: Path) -> list:
 
 
 def operator_session(con: Console, slow: float = 1.0, detect_timeout_s: float = 30.0,
-                     short: bool = False) -> dict[str, Any]:
+                     short: bool = False, verbose: bool = False) -> dict[str, Any]:
     """The whole session (module docstring); raises AssertionError at the first step that fails. Returns the
     figures: the time from MAVProxy's start to detection, the parameter download after detection, the number of
     parameters, the reposition's target and wall-clock time (for :func:`check_tlog`). short: after the download
-    only engage (arm, HOLD), GUIDED by name and disengage (disarm, MANUAL)."""
+    only engage (arm, HOLD), GUIDED by name and disengage (disarm, MANUAL). verbose: print each step as it starts,
+    with the time since MAVProxy's start (the VM's figures)."""
     t = slow  # every timeout and window below is the host's figure times this
     fig: dict[str, Any] = {}
     t_start = time.monotonic()
+    send = con.send
+
+    def say(line: str) -> None:
+        if verbose:
+            print(f"[{time.monotonic() - t_start:7.1f} s] mavproxy> {line}", flush=True)
+        send(line)
+
+    con.send = say  # type: ignore[method-assign]
     # detect, then the parameter download (MAVLink FTP refused at once, PARAM_REQUEST_LIST)
     con.expect(r"Detected vehicle 1:1", detect_timeout_s)
     t_detect = time.monotonic()

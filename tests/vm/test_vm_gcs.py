@@ -54,15 +54,17 @@ def test_mavproxy_against_holdfastd_on_vcan0(tmp_path):
     world: dict[str, Any] = {}
     th = threading.Thread(target=_world, args=(scn, link, stop, world), daemon=True)
     th.start()
-    con = Console(mavproxy_argv(port, tmp_path), tmp_path)
     t0 = time.monotonic()
+    con = None
     try:
+        con = Console(mavproxy_argv(port, tmp_path), tmp_path)
         if FULL:
-            fig = operator_session(con, slow=SLOW, detect_timeout_s=60.0 * SLOW)
+            fig = operator_session(con, slow=SLOW, detect_timeout_s=60.0 * SLOW, verbose=True)
         else:
-            fig = operator_session(con, slow=SLOW, detect_timeout_s=60.0 * SLOW, short=True)
+            fig = operator_session(con, slow=SLOW, detect_timeout_s=60.0 * SLOW, short=True, verbose=True)
     finally:
-        con.close()
+        if con is not None:
+            con.close()
         stop.set()
         th.join(timeout=60.0)
         stats = link.stop()
