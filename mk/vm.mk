@@ -32,7 +32,7 @@ test-vcan: $(VM_TEST_DEPS)
 	$(VM_RUN) --log $(VM_DIR)/test-vcan.log -- sh tests/vm/run-tests.sh
 
 # The heavier VM runs (minutes under TCG): their own targets, figures printed (make test-vcan runs a short slice
-# of each). HOLDFAST_VM_SLOW scales the GCS session's timeouts and observation windows (default 6).
+# of each). HOLDFAST_VM_SLOW scales the GCS session's timeouts and observation windows (default 10).
 vm-gcs: $(VM_TEST_DEPS)
 	$(VM_RUN0) --timeout $(VM_GCS_TIMEOUT) --log $(VM_DIR)/vm-gcs.log -- \
 	    env HOLDFAST_VM_GCS=full sh tests/vm/run-pytest.sh tests/vm/test_vm_gcs.py

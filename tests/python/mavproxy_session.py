@@ -38,10 +38,16 @@ def free_udp_port() -> int:
         return int(s.getsockname()[1])
 
 
-def mavproxy_argv(port: int, state_dir: Path) -> list[str]:
-    """MAVProxy listening for the node on 127.0.0.1:port (the node sends there: --gcs / --mav-peer)."""
+#: the MAVProxy modules the session uses (``--default-modules``; MAVProxy 1.8.75 loads 21 by default, each of
+#: which sees every message: under TCG the default set cannot keep up with the node's telemetry)
+SESSION_MODULES = "signing,param,arm,mode,cmdlong"
+
+
+def mavproxy_argv(port: int, state_dir: Path, modules: str | None = None) -> list[str]:
+    """MAVProxy listening for the node on 127.0.0.1:port (the node sends there: --gcs / --mav-peer); modules:
+    its module list (None: MAVProxy's default)."""
     return [str(MAVPROXY), "--master", f"udpin:127.0.0.1:{port}", "--state-basedir", str(state_dir),
-            "--aircraft", "boat"]
+            "--aircraft", "boat", *([f"--default-modules={modules}"] if modules else [])]
 
 
 class Console:
@@ -127,6 +133,17 @@ def operator_session(con: Console, slow: float = 1.0, detect_timeout_s: float = 
         send(line)
 
     con.send = say  # type: ignore[method-assign]
+    expect = con.expect
+
+    def expect_said(pattern: str, timeout_s: float) -> re.Match[str]:
+        t_e = time.monotonic()
+        m = expect(pattern, timeout_s)
+        if verbose:
+            print(f"[{time.monotonic() - t_start:7.1f} s]   /{pattern}/ after {time.monotonic() - t_e:.1f} s",
+                  flush=True)
+        return m
+
+    con.expect = expect_said  # type: ignore[method-assign]
     # detect, then the parameter download (MAVLink FTP refused at once, PARAM_REQUEST_LIST)
     con.expect(r"Detected vehicle 1:1", detect_timeout_s)
     t_detect = time.monotonic()

@@ -17,11 +17,11 @@ import threading
 import time
 from typing import Any
 
+import mavproxy_session as mps
 from holdfast_sil import scenario, sim
 from holdfast_sil.link import make_link
-from mavproxy_session import MAVPROXY, Console, check_tlog, free_udp_port, mavproxy_argv, operator_session
 
-SLOW = float(os.environ.get("HOLDFAST_VM_SLOW", "6"))
+SLOW = float(os.environ.get("HOLDFAST_VM_SLOW", "10"))
 FULL = os.environ.get("HOLDFAST_VM_GCS", "short") == "full"
 
 
@@ -44,8 +44,8 @@ def _world(scn: scenario.Scenario, link: Any, stop: threading.Event, out: dict[s
 
 
 def test_mavproxy_against_holdfastd_on_vcan0(tmp_path):
-    assert MAVPROXY.exists(), "MAVProxy is pinned in sil/requirements-nodeps.txt (make deps)"
-    port = free_udp_port()
+    assert mps.MAVPROXY.exists(), "MAVProxy is pinned in sil/requirements-nodeps.txt (make deps)"
+    port = mps.free_udp_port()
     scn = scenario.build({"name": "vm-gcs", "duration_s": 3600.0, "seed": 1, "physics_hz": 50.0,
                           "initial": {"eta": [0.0, 0.0, 0.0]}, "setpoint": {"eta_d": [0.0, 0.0, 0.0]},
                           "sea": {"case": "none"}, "thrusters": {"apply": "thrusters"}})
@@ -57,11 +57,11 @@ def test_mavproxy_against_holdfastd_on_vcan0(tmp_path):
     t0 = time.monotonic()
     con = None
     try:
-        con = Console(mavproxy_argv(port, tmp_path), tmp_path)
+        con = mps.Console(mps.mavproxy_argv(port, tmp_path, mps.SESSION_MODULES), tmp_path)
         if FULL:
-            fig = operator_session(con, slow=SLOW, detect_timeout_s=60.0 * SLOW, verbose=True)
+            fig = mps.operator_session(con, slow=SLOW, detect_timeout_s=60.0 * SLOW, verbose=True)
         else:
-            fig = operator_session(con, slow=SLOW, detect_timeout_s=60.0 * SLOW, short=True, verbose=True)
+            fig = mps.operator_session(con, slow=SLOW, detect_timeout_s=60.0 * SLOW, short=True, verbose=True)
     finally:
         if con is not None:
             con.close()
@@ -72,7 +72,7 @@ def test_mavproxy_against_holdfastd_on_vcan0(tmp_path):
         link.close()
     wall = time.monotonic() - t0
     assert "error" not in world, world.get("error")
-    tl = check_tlog(tmp_path, fig, slow=SLOW, short=not FULL)
+    tl = mps.check_tlog(tmp_path, fig, slow=SLOW, short=not FULL)
     print(f"\nMAVProxy vs holdfastd on vcan0 ({'full' if FULL else 'short'} session, slow x{SLOW:g}): detected "
           f"{fig['detect_s']:.1f} s after MAVProxy's start, {fig['n_params']} parameters {fig['params_s']:.2f} s "
           f"after detection (host goal < 3 s), session {fig['session_s']:.1f} s, {wall:.1f} s in all; world "
