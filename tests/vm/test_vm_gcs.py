@@ -13,6 +13,7 @@ disengage (disarm, MANUAL), the .tlog parsed; =full (``make vm-gcs``): the host'
 from __future__ import annotations
 
 import os
+import shutil
 import threading
 import time
 from typing import Any
@@ -20,6 +21,7 @@ from typing import Any
 import mavproxy_session as mps
 from holdfast_sil import scenario, sim
 from holdfast_sil.link import make_link
+from holdfast_sil.transport.daemon import BUILD
 
 SLOW = float(os.environ.get("HOLDFAST_VM_SLOW", "10"))
 FULL = os.environ.get("HOLDFAST_VM_GCS", "short") == "full"
@@ -69,6 +71,15 @@ def test_mavproxy_against_holdfastd_on_vcan0(tmp_path):
         th.join(timeout=60.0)
         stats = link.stop()
         late, periods, max_late = link.late, link.k, link.max_late_s
+        # the session's record, kept in the work tree (the VM's /tmp is gone after power-off)
+        keep = BUILD / "vm" / "gcs-session"
+        shutil.rmtree(keep, ignore_errors=True)
+        keep.mkdir(parents=True)
+        (keep / "holdfastd.log").write_text(link.log())
+        if con is not None:
+            (keep / "mavproxy-console.txt").write_text(con.text)
+        for f in tmp_path.rglob("*.tlog"):
+            shutil.copy(f, keep / f.name)
         link.close()
     wall = time.monotonic() - t0
     assert "error" not in world, world.get("error")
