@@ -25,6 +25,10 @@ from holdfast_sil.transport.daemon import BUILD
 
 SLOW = float(os.environ.get("HOLDFAST_VM_SLOW", "10"))
 FULL = os.environ.get("HOLDFAST_VM_GCS", "short") == "full"
+#: the node's fast telemetry at 1 Hz instead of 10 Hz (docs/node.md, MAVLink output: the setting for a slow radio
+#: link): MAVProxy under TCG drains its UDP socket more slowly than 10 Hz telemetry fills it, and the kernel then
+#: drops datagrams, a COMMAND_ACK among them (measured: an engage's ACK never printed in 50 s)
+TEL_FAST_DIV = 10
 
 
 class _SessionOver(Exception):
@@ -51,7 +55,8 @@ def test_mavproxy_against_holdfastd_on_vcan0(tmp_path):
     scn = scenario.build({"name": "vm-gcs", "duration_s": 3600.0, "seed": 1, "physics_hz": 50.0,
                           "initial": {"eta": [0.0, 0.0, 0.0]}, "setpoint": {"eta_d": [0.0, 0.0, 0.0]},
                           "sea": {"case": "none"}, "thrusters": {"apply": "thrusters"}})
-    link = make_link("vcan-daemon", scn.ctrl_cfg, len(scn.specs), "double", gcs=f"udpout:127.0.0.1:{port}")
+    link = make_link("vcan-daemon", scn.ctrl_cfg, len(scn.specs), "double", gcs=f"udpout:127.0.0.1:{port}",
+                     node_params={"TEL_FAST_DIV": TEL_FAST_DIV})
     stop = threading.Event()
     world: dict[str, Any] = {}
     th = threading.Thread(target=_world, args=(scn, link, stop, world), daemon=True)
