@@ -120,8 +120,8 @@ def operator_session(con: Console, slow: float = 1.0, detect_timeout_s: float = 
     """The whole session (module docstring); raises AssertionError at the first step that fails. Returns the
     figures: the time from MAVProxy's start to detection, the parameter download after detection, the number of
     parameters, the reposition's target and wall-clock time (for :func:`check_tlog`). short: after the download
-    only engage (arm, HOLD), GUIDED by name and disengage (disarm, MANUAL). verbose: print each step as it starts,
-    with the time since MAVProxy's start (the VM's figures)."""
+    only MANUAL by name, engage (arm, HOLD), GUIDED by name and disengage (disarm, MANUAL). verbose: print each
+    step as it starts, with the time since MAVProxy's start (the VM's figures)."""
     t = slow  # every timeout and window below is the host's figure times this
     fig: dict[str, Any] = {}
     t_start = time.monotonic()
@@ -151,7 +151,12 @@ def operator_session(con: Console, slow: float = 1.0, detect_timeout_s: float = 
     m = con.expect(r"Received (\d+) parameters", 10.0 * t)
     fig["params_s"] = time.monotonic() - t_detect
     fig["n_params"] = int(m.group(1))
-    if short:
+    if short:  # take charge (the built-in operator may have engaged), MANUAL, then engage from it
+        con.send("arm throttle")
+        con.expect(r"COMPONENT_ARM_DISARM: ACCEPTED", 5.0 * t)
+        con.send("mode MANUAL")
+        con.expect(r"DO_SET_MODE: ACCEPTED", 5.0 * t)
+        con.expect(r"Mode MANUAL", 5.0 * t)
         con.send("arm throttle")
         con.expect(r"COMPONENT_ARM_DISARM: ACCEPTED", 5.0 * t)
         con.expect(r"Mode HOLD", 5.0 * t)

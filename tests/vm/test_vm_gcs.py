@@ -6,8 +6,8 @@ vcan-daemon --gcs udpout:127.0.0.1:PORT`` builds). The session and the .tlog che
 MAVProxy included, runs 15-40 times slower under TCG). The host's "parameters within 3 s" is measured and printed
 here, not asserted (tests/python/test_gcs_mavproxy.py asserts it).
 
-HOLDFAST_VM_GCS=short (``make test-vcan``): detect, parameter download, engage (arm, HOLD), GUIDED by name,
-disengage (disarm, MANUAL), the .tlog parsed; =full (``make vm-gcs``): the host's whole session.
+HOLDFAST_VM_GCS=short (``make test-vcan``): detect, parameter download, MANUAL by name, engage (arm, HOLD),
+GUIDED by name, disengage (disarm, MANUAL), the .tlog parsed; =full (``make vm-gcs``): the host's whole session.
 """
 
 from __future__ import annotations
