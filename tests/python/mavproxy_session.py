@@ -250,8 +250,8 @@ def check_tlog(state_dir: Path, fig: dict[str, Any], slow: float = 1.0, short: b
     msgs = tlog_messages(tlogs[0])
     node = [m for m in msgs if m.get_srcSystem() == 1 and m.get_srcComponent() == 1]
     types = {m.get_type() for m in node}
-    assert {"HEARTBEAT", "SYS_STATUS", "GLOBAL_POSITION_INT", "PARAM_VALUE", "COMMAND_ACK", "HOME_POSITION",
-            "STATUSTEXT"} <= types, types
+    need = {"HEARTBEAT", "SYS_STATUS", "GLOBAL_POSITION_INT", "PARAM_VALUE", "COMMAND_ACK", "STATUSTEXT"}
+    assert need <= types, types
     assert "BAD_DATA" not in {m.get_type() for m in msgs}
     hb = [m for m in node if m.get_type() == "HEARTBEAT"]
     assert all(m.autopilot == mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and
@@ -266,7 +266,7 @@ def check_tlog(state_dir: Path, fig: dict[str, Any], slow: float = 1.0, short: b
     out = {"n_messages": len(msgs), "n_node": len(node), "counts": counts}
     if short:
         return out
-    assert "POSITION_TARGET_GLOBAL_INT" in types, types
+    assert {"HOME_POSITION", "POSITION_TARGET_GLOBAL_INT"} <= types, types
     # the reposition: the setpoint heads for the clicked point, the heading it holds is the one before
     lat, lon = fig["target"]
     t_repos = fig["t_repos"]
