@@ -12,6 +12,8 @@ feedback bound, D-ALLOC-3).
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -118,3 +120,17 @@ def test_hot_fmax_write_ramps() -> None:
     assert step <= 10.0e3 * 0.1 + 5.0  # df_dn dt (+ the 5 N of the CAN scaling)
     assert not fig["ctrl_reject"] and not fig["standby"]
     assert fig["pos_max_m"] <= 2.0 and fig["psi_max_deg"] <= 3.0
+
+
+def test_text_alarms_follow_the_node_texts() -> None:
+    """A node in another process is observed by its STATUSTEXTs (the VM rows, tests/vm/test_vm_faults.py): each
+    alarm text raises its bit, its "cleared: " text clears it, other texts change nothing."""
+    texts = ["THR1 available", "thruster monitor: fault latched", "THR1 unavailable: monitor", "thruster lost",
+             "nav frozen", "cleared: nav frozen", "DP engaged (auto-position)"]
+    assert campaign.text_alarms(texts) == campaign.ALARM_THR_MON | campaign.ALARM_THR_LOST
+    assert campaign.text_alarms(["cleared: thruster lost"], campaign.ALARM_THR_LOST) == 0
+    # the same table as the firmware's (dp_node_mav.c k_alarm_text, bit 0 first)
+    src = (Path(__file__).resolve().parents[2] / "firmware" / "node" / "dp_node_mav.c").read_text()
+    body = re.search(r"k_alarm_text\[DP_NODE_ALARM_COUNT\] = \{(.*?)\};", src, re.S)
+    assert body is not None
+    assert tuple(re.findall(r'"([^"]*)"', body.group(1))) == campaign.ALARM_TEXTS
