@@ -242,9 +242,11 @@ def operator_session(con: Console, slow: float = 1.0, detect_timeout_s: float = 
     return fig
 
 
-def check_tlog(state_dir: Path, fig: dict[str, Any], slow: float = 1.0, short: bool = False) -> dict[str, Any]:
+def check_tlog(state_dir: Path, fig: dict[str, Any], slow: float = 1.0, short: bool = False,
+               home: bool = True) -> dict[str, Any]:
     """The session's telemetry log (under MAVProxy's state directory), parsed with pymavlink and checked; returns
-    its message counts by type. short: the short session's log (no reposition, no signing)."""
+    its message counts by type. short: the short session's log (no reposition, no signing). home: HOME_POSITION
+    expected (MAVProxy's default modules request it; :data:`SESSION_MODULES` do not)."""
     tlogs = sorted(state_dir.rglob("*.tlog"))
     assert tlogs, "MAVProxy wrote no .tlog"
     msgs = tlog_messages(tlogs[0])
@@ -266,7 +268,7 @@ def check_tlog(state_dir: Path, fig: dict[str, Any], slow: float = 1.0, short: b
     out = {"n_messages": len(msgs), "n_node": len(node), "counts": counts}
     if short:
         return out
-    assert {"HOME_POSITION", "POSITION_TARGET_GLOBAL_INT"} <= types, types
+    assert "POSITION_TARGET_GLOBAL_INT" in types and ("HOME_POSITION" in types or not home), types
     # the reposition: the setpoint heads for the clicked point, the heading it holds is the one before
     lat, lon = fig["target"]
     t_repos = fig["t_repos"]

@@ -12,6 +12,7 @@ GUIDED by name, disengage (disarm, MANUAL), the .tlog parsed; =full (``make vm-g
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import threading
@@ -88,7 +89,8 @@ def test_mavproxy_against_holdfastd_on_vcan0(tmp_path):
         link.close()
     wall = time.monotonic() - t0
     assert "error" not in world, world.get("error")
-    tl = mps.check_tlog(tmp_path, fig, slow=SLOW, short=not FULL)
+    (BUILD / "vm" / "gcs-session" / "figures.json").write_text(json.dumps(fig))
+    tl = mps.check_tlog(tmp_path, fig, slow=SLOW, short=not FULL, home=False)  # SESSION_MODULES request none
     print(f"\nMAVProxy vs holdfastd on vcan0 ({'full' if FULL else 'short'} session, slow x{SLOW:g}): detected "
           f"{fig['detect_s']:.1f} s after MAVProxy's start, {fig['n_params']} parameters {fig['params_s']:.2f} s "
           f"after detection (host goal < 3 s), session {fig['session_s']:.1f} s, {wall:.1f} s in all; world "
