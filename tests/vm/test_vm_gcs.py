@@ -96,5 +96,9 @@ def test_mavproxy_against_holdfastd_on_vcan0(tmp_path):
           f"after detection (host goal < 3 s), session {fig['session_s']:.1f} s, {wall:.1f} s in all; world "
           f"{periods} periods, {late} late (max {max_late * 1e3:.0f} ms); holdfastd {stats.get('ticks')} ticks, "
           f"{stats.get('overruns')} overruns; .tlog {tl['n_messages']} messages ({tl['n_node']} from the node)")
-    assert stats["node"]["n_auth_refused"] >= (1 if FULL else 0)
+    sign = stats["signing"]  # holdfastd's --stats: the key MAVProxy set, and the refused unsigned write
+    if FULL:
+        assert sign["key_set"] == 1 and sign["require"] == 1 and sign["n_auth_refused"] >= 1, sign
+    else:
+        assert sign["key_set"] == 0 and sign["n_auth_refused"] == 0, sign
     assert late <= 0.25 * periods  # the world kept (roughly) real time
