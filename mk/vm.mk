@@ -2,7 +2,8 @@
 # tests/vm/ is what runs inside it (tests/vm/run-tests.sh). See docs/transports.md.
 #
 #   make vm-initramfs   build $(BUILD)/vm/initramfs.cpio.gz (busybox + the virtio-9p modules)
-#   make test-vcan      boot the VM and run tests/vm/ on vcan0 (part of make test)
+#   make test-vcan      boot the VM and run tests/vm/ on vcan0 (part of make test); VM_PYTEST_ARGS= adds pytest
+#                       arguments, e.g. VM_PYTEST_ARGS='--deselect tests/vm/test_vm_gcs.py' (the GCS slice, ~30 s)
 #   make vm-gcs         MAVProxy's whole session against holdfastd on vcan0 (docs/gcs.md; not in make test)
 #   make vm-faults      the campaign's thruster rows on holdfastd over vcan0 (docs/node.md; not in make test)
 #   make vm-shell CMD=  run one command in the VM, e.g. make vm-shell CMD='candump -n 1 vcan0'
@@ -29,7 +30,7 @@ $(VM_INITRD): tools/vm/mkinitramfs.sh tools/vm/init | deps
 vm-initramfs: $(VM_INITRD)
 
 test-vcan: $(VM_TEST_DEPS)
-	$(VM_RUN) --log $(VM_DIR)/test-vcan.log -- sh tests/vm/run-tests.sh
+	$(VM_RUN) --log $(VM_DIR)/test-vcan.log -- sh tests/vm/run-tests.sh $(VM_PYTEST_ARGS)
 
 # The heavier VM runs (minutes under TCG): their own targets, figures printed (make test-vcan runs a short slice
 # of each). HOLDFAST_VM_SLOW scales the GCS session's timeouts and observation windows (default 10).
