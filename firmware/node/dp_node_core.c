@@ -198,19 +198,6 @@ static void nav_invalid(dp_node_t *self, uint8_t bit, int bad)
     }
 }
 
-/** Body surge/sway speed from the latest NED velocity and heading: [u, v, r] = J(psi)^T [vn, ve, r] (eq. 1),
- *  refreshed whenever either nav message is accepted (the same nu the controller is given, D-NODE-3). */
-static void nav_body_speed(dp_node_t *self)
-{
-    dp_vec3_t v_ned;
-    dp_vec3_t nu;
-    v_ned[0] = self->nav.vn_m_s;
-    v_ned[1] = self->nav.ve_m_s;
-    v_ned[2] = self->nav.r_rad_s;
-    dp_rot_tmul(nu, self->nav.psi_rad, v_ned);
-    self->nav.u_m_s = nu[0];
-    self->nav.v_m_s = nu[1];
-}
 
 /* ---------------------------------------------------------------------------------------------------------------- */
 /* Monitor hooks (dp_mon.h): the core feeds the monitors and applies their verdicts; the rules live in dp_mon.c    */
@@ -294,7 +281,7 @@ static void mon_nav_tick(dp_node_t *self, uint64_t t_us)
         self->nav.t_att_us = t_us;
     }
     if (dr_pos || dr_att) {
-        nav_body_speed(self);
+        dp_node_nav_body_speed(self);
     }
     mon_nav_alarms(self);
     dp_mon_nav_tick(m, &self->ctrl.model, self->out.tau_T, self->out.d_hat);
@@ -400,7 +387,7 @@ dp_status_t dp_node_nav_position_src(dp_node_t *self, unsigned k, int32_t lat_e7
     self->nav.lon_e7 = lon_e7;
     self->nav.t_pos_us = t_us;
     self->nav.have_pos = 1u;
-    nav_body_speed(self);
+    dp_node_nav_body_speed(self);
     dp_count(&self->n_nav_ok);
     nav_invalid(self, 1u, 0);
     return DP_OK;
@@ -439,7 +426,7 @@ dp_status_t dp_node_nav_attitude_src(dp_node_t *self, unsigned k, dp_real_t yaw_
     self->nav.r_rad_s = yawspeed_rad_s;
     self->nav.t_att_us = t_us;
     self->nav.have_att = 1u;
-    nav_body_speed(self);
+    dp_node_nav_body_speed(self);
     dp_count(&self->n_nav_ok);
     nav_invalid(self, 2u, 0);
     return DP_OK;
@@ -461,7 +448,7 @@ int dp_node_nav_fresh(const dp_node_t *self, uint64_t t_us)
 }
 
 /** eta and nu from the latest nav; nu = [u, v, r] = J(psi)^T [vn, ve, r] (eq. 1, earth -> body; D-NODE-3),
- *  kept up to date by nav_body_speed. */
+ *  kept up to date by dp_node_nav_body_speed. */
 static void nav_eta_nu(const dp_node_t *self, dp_vec3_t eta, dp_vec3_t nu)
 {
     eta[0] = self->nav.x_m;

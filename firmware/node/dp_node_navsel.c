@@ -11,6 +11,18 @@
 
 #include <string.h>
 
+void dp_node_nav_body_speed(dp_node_t *self)
+{
+    dp_vec3_t v_ned;
+    dp_vec3_t nu;
+    v_ned[0] = self->nav.vn_m_s;
+    v_ned[1] = self->nav.ve_m_s;
+    v_ned[2] = self->nav.r_rad_s;
+    dp_rot_tmul(nu, self->nav.psi_rad, v_ned);
+    self->nav.u_m_s = nu[0];
+    self->nav.v_m_s = nu[1];
+}
+
 #define MASK_DR 0x80u /* "set" of the dead-reckoned output */
 
 static dp_mon_t *src_mon(dp_node_t *self, unsigned k)
@@ -367,15 +379,7 @@ static void update(dp_node_t *self, uint64_t t_us)
     const uint8_t disagree_before = ns->disagree;
     ramp(ns, &self->cfg.navsel, t_us);
     if ((select_pos(self, t_us) | select_att(self, t_us)) != 0) {
-        /* [u, v] = J(psi)^T [vn, ve] (eq. 1), the nu the controller is given (D-NODE-3) */
-        dp_vec3_t v_ned;
-        dp_vec3_t nu;
-        v_ned[0] = self->nav.vn_m_s;
-        v_ned[1] = self->nav.ve_m_s;
-        v_ned[2] = self->nav.r_rad_s;
-        dp_rot_tmul(nu, self->nav.psi_rad, v_ned);
-        self->nav.u_m_s = nu[0];
-        self->nav.v_m_s = nu[1];
+        dp_node_nav_body_speed(self);
     }
     for (k = 0u; k < ns->n_src; ++k) {
         const dp_mon_t *mk = src_mon(self, k);

@@ -138,6 +138,9 @@ dp_status_t dp_node_nav_attitude_src(dp_node_t *self, unsigned k, dp_real_t yaw_
 
 /* ---- dp_node_navsel.c (core level: two nav sources, dp_node_navsel.h) ---- */
 
+/** Body surge/sway speed from the node's NED velocity and heading: [u, v, r] = J(psi)^T [vn, ve, r] (eq. 1), the
+ *  nu the controller is given (D-NODE-3); refreshed whenever a nav sample is accepted (one source or the blend). */
+void dp_node_nav_body_speed(dp_node_t *self);
 /** Nav sources configured: 1, or 2 when NAV2_COMPID is set. */
 unsigned dp_node_navsel_count(const dp_node_t *self);
 /** Source of a nav message from (sysid, compid): 0 (A), 1 (B), or -1 (not a nav source of this node: the

@@ -113,91 +113,53 @@ void hf_plant_apply_faults(hf_plant_t *p, double t)
     }
 }
 
-/* Vessel.step: the four stages written out, deriv's expressions in the same order. */
-void hf_plant_hull_step(hf_plant_t *p, double h, const double tau[3])
+/* One RK4 stage (Vessel.deriv without the positions, which eq. (1)'s right-hand side does not read): k = f(t, s)
+ * for the stage heading ps and velocity (u, v, r) with tau held; k = (x_dot, y_dot, psi_dot, u_dot, v_dot, r_dot). */
+static void hf_stage(hf_plant_t *p, double t, const double tau[3], double ps, double u, double v, double r,
+                     double k[6])
 {
-    const double tx = tau[0], ty = tau[1], tn = tau[2];
-    const double x0 = p->eta[0], y0 = p->eta[1], p0 = p->eta[2];
-    const double u0 = p->nu[0], v0 = p->nu[1], r0 = p->nu[2];
-    const double t = p->t;
     const double *mi = p->Minv;
     const double *a = p->A;
-    const double hh = 0.5 * h;
     double d[3];
-    double c, sn, fx, fy, fn, u, v, r, ps;
+    hf_plant_load(p, t, ps, d);
+    const double c = cos(ps);
+    const double sn = sin(ps);
+    /* eq. (2): total force = tau_T + d */
+    const double fx = tau[0] + d[0];
+    const double fy = tau[1] + d[1];
+    const double fn = tau[2] + d[2];
+    /* eq. (1): eta_dot = J(psi) nu;  nu_dot = M^-1 (tau - D nu) */
+    k[0] = c * u - sn * v;
+    k[1] = sn * u + c * v;
+    k[2] = r;
+    k[3] = mi[0] * fx + mi[1] * fy + mi[2] * fn + a[0] * u + a[1] * v + a[2] * r;
+    k[4] = mi[3] * fx + mi[4] * fy + mi[5] * fn + a[3] * u + a[4] * v + a[5] * r;
+    k[5] = mi[6] * fx + mi[7] * fy + mi[8] * fn + a[6] * u + a[7] * v + a[8] * r;
+}
 
-    /* k1 = f(t, s0) */
-    hf_plant_load(p, t, p0, d);
-    c = cos(p0);
-    sn = sin(p0);
-    fx = tx + d[0];
-    fy = ty + d[1];
-    fn = tn + d[2];
-    const double k1x = c * u0 - sn * v0;
-    const double k1y = sn * u0 + c * v0;
-    const double k1p = r0;
-    const double k1u = mi[0] * fx + mi[1] * fy + mi[2] * fn + a[0] * u0 + a[1] * v0 + a[2] * r0;
-    const double k1v = mi[3] * fx + mi[4] * fy + mi[5] * fn + a[3] * u0 + a[4] * v0 + a[5] * r0;
-    const double k1r = mi[6] * fx + mi[7] * fy + mi[8] * fn + a[6] * u0 + a[7] * v0 + a[8] * r0;
-    /* k2 = f(t + h/2, s0 + h/2 k1) */
-    ps = p0 + hh * k1p;
-    u = u0 + hh * k1u;
-    v = v0 + hh * k1v;
-    r = r0 + hh * k1r;
-    hf_plant_load(p, t + hh, ps, d);
-    c = cos(ps);
-    sn = sin(ps);
-    fx = tx + d[0];
-    fy = ty + d[1];
-    fn = tn + d[2];
-    const double k2x = c * u - sn * v;
-    const double k2y = sn * u + c * v;
-    const double k2p = r;
-    const double k2u = mi[0] * fx + mi[1] * fy + mi[2] * fn + a[0] * u + a[1] * v + a[2] * r;
-    const double k2v = mi[3] * fx + mi[4] * fy + mi[5] * fn + a[3] * u + a[4] * v + a[5] * r;
-    const double k2r = mi[6] * fx + mi[7] * fy + mi[8] * fn + a[6] * u + a[7] * v + a[8] * r;
-    /* k3 = f(t + h/2, s0 + h/2 k2) */
-    ps = p0 + hh * k2p;
-    u = u0 + hh * k2u;
-    v = v0 + hh * k2v;
-    r = r0 + hh * k2r;
-    hf_plant_load(p, t + hh, ps, d);
-    c = cos(ps);
-    sn = sin(ps);
-    fx = tx + d[0];
-    fy = ty + d[1];
-    fn = tn + d[2];
-    const double k3x = c * u - sn * v;
-    const double k3y = sn * u + c * v;
-    const double k3p = r;
-    const double k3u = mi[0] * fx + mi[1] * fy + mi[2] * fn + a[0] * u + a[1] * v + a[2] * r;
-    const double k3v = mi[3] * fx + mi[4] * fy + mi[5] * fn + a[3] * u + a[4] * v + a[5] * r;
-    const double k3r = mi[6] * fx + mi[7] * fy + mi[8] * fn + a[6] * u + a[7] * v + a[8] * r;
-    /* k4 = f(t + h, s0 + h k3) */
-    ps = p0 + h * k3p;
-    u = u0 + h * k3u;
-    v = v0 + h * k3v;
-    r = r0 + h * k3r;
-    hf_plant_load(p, t + h, ps, d);
-    c = cos(ps);
-    sn = sin(ps);
-    fx = tx + d[0];
-    fy = ty + d[1];
-    fn = tn + d[2];
-    const double k4x = c * u - sn * v;
-    const double k4y = sn * u + c * v;
-    const double k4p = r;
-    const double k4u = mi[0] * fx + mi[1] * fy + mi[2] * fn + a[0] * u + a[1] * v + a[2] * r;
-    const double k4v = mi[3] * fx + mi[4] * fy + mi[5] * fn + a[3] * u + a[4] * v + a[5] * r;
-    const double k4r = mi[6] * fx + mi[7] * fy + mi[8] * fn + a[6] * u + a[7] * v + a[8] * r;
-    /* s(t + h) = s(t) + h/6 (k1 + 2 k2 + 2 k3 + k4) */
+/* Vessel.step: k1 = f(t, s0), k2 = f(t + h/2, s0 + h/2 k1), k3 = f(t + h/2, s0 + h/2 k2), k4 = f(t + h, s0 + h k3),
+ * s(t + h) = s(t) + h/6 (k1 + 2 k2 + 2 k3 + k4); every expression in the Python order. */
+void hf_plant_hull_step(hf_plant_t *p, double h, const double tau[3])
+{
+    const double s0[6] = {p->eta[0], p->eta[1], p->eta[2], p->nu[0], p->nu[1], p->nu[2]};
+    const double t = p->t;
+    const double hh = 0.5 * h;
+    double k1[6], k2[6], k3[6], k4[6];
+    hf_stage(p, t, tau, s0[2], s0[3], s0[4], s0[5], k1);
+    hf_stage(p, t + hh, tau, s0[2] + hh * k1[2], s0[3] + hh * k1[3], s0[4] + hh * k1[4], s0[5] + hh * k1[5], k2);
+    hf_stage(p, t + hh, tau, s0[2] + hh * k2[2], s0[3] + hh * k2[3], s0[4] + hh * k2[4], s0[5] + hh * k2[5], k3);
+    hf_stage(p, t + h, tau, s0[2] + h * k3[2], s0[3] + h * k3[3], s0[4] + h * k3[4], s0[5] + h * k3[5], k4);
     const double h6 = h / 6.0;
-    p->eta[0] = x0 + h6 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
-    p->eta[1] = y0 + h6 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y);
-    p->eta[2] = p0 + h6 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p);
-    p->nu[0] = u0 + h6 * (k1u + 2.0 * k2u + 2.0 * k3u + k4u);
-    p->nu[1] = v0 + h6 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-    p->nu[2] = r0 + h6 * (k1r + 2.0 * k2r + 2.0 * k3r + k4r);
+    double s1[6];
+    for (int i = 0; i < 6; i++) {
+        s1[i] = s0[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    p->eta[0] = s1[0];
+    p->eta[1] = s1[1];
+    p->eta[2] = s1[2];
+    p->nu[0] = s1[3];
+    p->nu[1] = s1[4];
+    p->nu[2] = s1[5];
     p->t = t + h;
 }
 
