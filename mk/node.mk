@@ -69,6 +69,9 @@ FUZZ_SECONDS ?= 15
 # the long campaign (make fuzz-long): executions per target, and the targets it runs
 FUZZ_RUNS ?= 10000000
 FUZZ_LONG_TARGETS ?= fuzz_node_can fuzz_node_mavlink fuzz_core_step
+# inputs up to 512 bytes in the long run: about 14 core steps, 50 CAN records or a few dozen MAVLink packets per
+# input (libFuzzer's own default grows inputs to 4096 bytes, which only makes each execution longer)
+FUZZ_LONG_MAX_LEN ?= 512
 FUZZ_DIR := $(BUILD)/fuzz
 FUZZ_FLAGS := -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
               -I$(CORE_DIR) -I$(NODE_DIR) $(NODE_INCLUDES)
@@ -97,7 +100,7 @@ fuzz-long: $(addprefix $(FUZZ_DIR)/,$(FUZZ_LONG_TARGETS))
 	@set -e; for f in $(FUZZ_LONG_TARGETS); do \
 	  mkdir -p $(FUZZ_DIR)/corpus-$$f; \
 	  echo "== fuzz $$f ($(FUZZ_RUNS) executions)"; s=$$(date +%s); \
-	  $(FUZZ_DIR)/$$f -runs=$(FUZZ_RUNS) -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
+	  $(FUZZ_DIR)/$$f -runs=$(FUZZ_RUNS) -max_len=$(FUZZ_LONG_MAX_LEN) -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
 	    -artifact_prefix=$(FUZZ_DIR)/ $(FUZZ_DIR)/corpus-$$f 2>$(FUZZ_DIR)/$$f-long.log || \
 	    { tail -50 $(FUZZ_DIR)/$$f-long.log; exit 1; }; \
 	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' $(FUZZ_DIR)/$$f-long.log; \
