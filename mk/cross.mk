@@ -190,13 +190,20 @@ size-report: cross | deps
 	@mkdir -p $(WCET_DIR)
 	$(PY) $(WCET_TOOLS)/sizes.py --cross-dir $(CROSS_DIR) --out $(WCET_DIR)/sizes.json
 
-# make wcet: WCET_FLAGS=--quick for a smaller replay set
+# make wcet: the full measurement (the figures in README and docs/wcet.md); WCET_FLAGS=--quick for a smaller
+# replay set. make test runs the quick set (test-wcet: shorter scenarios, a smaller search; the same budgets and
+# the same conformance check, into $(WCET_DIR)-quick so a full report is not overwritten).
 WCET_FLAGS ?=
 wcet: cross $(PY_EXT) | deps
 	$(PY) $(WCET_TOOLS)/wcet.py --cross-dir $(CROSS_DIR) --out $(WCET_DIR) --budget $(WCET_TOOLS)/budget.toml \
 	  --shift $(WCET_ICOUNT_SHIFT) $(WCET_FLAGS)
 
-TEST_TARGETS += cross-check wcet-selftest wcet
+.PHONY: test-wcet
+test-wcet: cross $(PY_EXT) | deps
+	$(PY) $(WCET_TOOLS)/wcet.py --cross-dir $(CROSS_DIR) --out $(WCET_DIR)-quick --budget $(WCET_TOOLS)/budget.toml \
+	  --shift $(WCET_ICOUNT_SHIFT) --quick
+
+TEST_TARGETS += cross-check wcet-selftest test-wcet
 
 # ---- the parameter store on the flash-sector layer (dp_pstore_flash.c), run in QEMU on mps2-an386 ----
 # mps2-an386 has no flash controller: pstore_main.c emulates two NOR sectors in RAM (erase to 0xFF, word

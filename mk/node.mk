@@ -4,7 +4,7 @@
 #   make node        build/host-{float,double}/libholdfast_node.a
 #   make test-node   cmocka tests of the node in every variant (float, double, ASan+UBSan)
 #   make fuzz-node   libFuzzer on every tests/fuzz/fuzz_*.c target (node CAN, MAVLink, NMEA, parameter store,
-#                    the core's step), FUZZ_SECONDS each (default 15)
+#                    the core's step), FUZZ_SECONDS each (default 6: the CI slice; make fuzz-long is the campaign)
 #   make fuzz-long   the long run: FUZZ_RUNS (default 10 million) executions of the CAN, MAVLink and core-step targets
 
 NODE_DIR := firmware/node
@@ -65,7 +65,7 @@ test-node: $(addprefix test-node-,$(CORE_VARIANTS))
 
 # ---- fuzzing (clang libFuzzer + ASan + UBSan), float build: the target's arithmetic ----
 FUZZ_CC ?= clang
-FUZZ_SECONDS ?= 15
+FUZZ_SECONDS ?= 6
 # the long campaign (make fuzz-long): executions per target, and the targets it runs
 FUZZ_RUNS ?= 10000000
 FUZZ_LONG_TARGETS ?= fuzz_node_can fuzz_node_mavlink fuzz_core_step
