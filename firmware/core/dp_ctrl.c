@@ -348,15 +348,15 @@ static int inputs_in_range(const dp_ctrl_t *self, const dp_ctrl_in_t *in)
                                        (DP_FABS(in->eta[1] - in->eta_d[1]) > lim->pos_err_max_m))) {
         return 0;
     }
-    if (((mf & DP_MEAS_POS) == 0u) && wave_filter(self)) {
+    if (((mf & DP_MEAS_POS) == 0u) && wave_filter(self) && dp_nav_pos_initialised(&self->nav)) {
         /* no fresh position: the setpoint is checked against the position the law will run on, the estimate
-         * (before the estimator is initialised the step holds its command and uses no setpoint). Without this a
+         * (also while only the heading is missing: this step's heading sample may complete the initialisation).
+         * Before the position is initialised the step holds its command and uses no setpoint. Without this a
          * finite but absurd setpoint (5.6e37 m, found by tests/fuzz/fuzz_core_step.c) overflowed e_eta. */
         dp_nav_out_t est;
         dp_nav_peek(&self->nav, &est);
-        if (((est.flags & DP_NAV_FLAG_INIT) == 0u) &&
-            ((DP_FABS(est.eta_hat[0] - in->eta_d[0]) > lim->pos_err_max_m) ||
-             (DP_FABS(est.eta_hat[1] - in->eta_d[1]) > lim->pos_err_max_m))) {
+        if ((DP_FABS(est.eta_hat[0] - in->eta_d[0]) > lim->pos_err_max_m) ||
+            (DP_FABS(est.eta_hat[1] - in->eta_d[1]) > lim->pos_err_max_m)) {
             return 0;
         }
     }

@@ -442,6 +442,11 @@ NAV_NOINLINE static void nav_ages(const dp_nav_t *self, dp_nav_out_t *out)
     out->hdg_age_s = age[DP_NAV_HDG];
 }
 
+int dp_nav_pos_initialised(const dp_nav_t *self)
+{
+    return (self->status_bits & ST_INIT(DP_NAV_POS)) != 0u;
+}
+
 void dp_nav_peek(const dp_nav_t *self, dp_nav_out_t *out)
 {
     int i;

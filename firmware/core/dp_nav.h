@@ -220,4 +220,8 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
 /** The current estimates, ages and flags without changing state (telemetry of a refused step). Pure. */
 void dp_nav_peek(const dp_nav_t *self, dp_nav_out_t *out);
 
+/** 1 when the position has been initialised (eta_hat[0..1] is an estimate, even while the heading is not), else
+ *  0. Pure. (The controller checks a setpoint against it on a step without a fresh position.) */
+int dp_nav_pos_initialised(const dp_nav_t *self);
+
 #endif /* DP_NAV_H */

@@ -624,6 +624,19 @@ static void test_ctrl_modes(void **state)
     assert_int_equal(dp_ctrl_step(&ctrl, &in, &out), DP_ERR_RANGE);
     in.pos_lag_s = DP_R(0.05);
     assert_int_equal(dp_ctrl_step(&ctrl, &in, &out), DP_OK);
+    /* the same when this step's heading completes the initialisation (the position came first): the setpoint is
+     * checked against the position estimate already (the fuzzer's second finding) */
+    assert_int_equal(dp_ctrl_init(&ctrl, &cfg), DP_OK);
+    in.eta[0] = DP_R(20.0);
+    in.eta_d[0] = DP_R(10.0);
+    in.meas_flags = DP_MEAS_POS;
+    assert_int_equal(dp_ctrl_step(&ctrl, &in, &out), DP_ERR_STATE); /* position only: waiting for a heading */
+    in.meas_flags = DP_MEAS_HDG;
+    in.eta_d[1] = DP_R(2.7e38);
+    assert_int_equal(dp_ctrl_step(&ctrl, &in, &out), DP_ERR_RANGE);
+    in.eta_d[1] = DP_R(10.0);
+    assert_int_equal(dp_ctrl_step(&ctrl, &in, &out), DP_OK); /* the heading now completes it */
+    assert_true(dp_all_finite(out.s_v, 3u) && dp_all_finite(out.e_eta, 3u));
     /* an invalid estimator configuration is refused by dp_ctrl_init */
     cfg.nav.gate_pos_m = DP_R(0.0);
     assert_int_equal(dp_ctrl_init(&ctrl, &cfg), DP_ERR_INVAL);
