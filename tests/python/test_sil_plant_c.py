@@ -16,7 +16,10 @@ from holdfast_sil.environment import Environment, SeaState
 from holdfast_sil.thrusters import Thrusters, ThrusterSpec
 from holdfast_sil.vessel import Vessel
 
-pytestmark = pytest.mark.skipif(not plant.available(), reason="holdfast_sil._hf_plant not built (make pybind)")
+
+def test_the_c_plant_is_built():
+    """make pybind builds it with the firmware's modules; without it every run falls back to the Python plant."""
+    assert plant.available(), "holdfast_sil._hf_plant is not built (make pybind), or HOLDFAST_PLANT=python is set"
 
 FIELDS = ("t", "eta", "nu", "d", "tau_hull", "f_act", "alpha_act", "status")
 
