@@ -447,17 +447,6 @@ int dp_node_nav_fresh(const dp_node_t *self, uint64_t t_us)
     return dp_node_nav_age_us(self, t_us) <= self->cfg.nav_stale_us;
 }
 
-/** eta and nu from the latest nav; nu = [u, v, r] = J(psi)^T [vn, ve, r] (eq. 1, earth -> body; D-NODE-3),
- *  kept up to date by dp_node_nav_body_speed. */
-static void nav_eta_nu(const dp_node_t *self, dp_vec3_t eta, dp_vec3_t nu)
-{
-    eta[0] = self->nav.x_m;
-    eta[1] = self->nav.y_m;
-    eta[2] = self->nav.psi_rad;
-    nu[0] = self->nav.u_m_s;
-    nu[1] = self->nav.v_m_s;
-    nu[2] = self->nav.r_rad_s;
-}
 
 /* ---------------------------------------------------------------------------------------------------------------- */
 /* Thrusters                                                                                                         */
@@ -581,7 +570,7 @@ static void fill_ctrl_in(const dp_node_t *self, dp_ctrl_in_t *in)
 {
     unsigned i;
     memset(in, 0, sizeof(*in));
-    nav_eta_nu(self, in->eta, in->nu);
+    dp_node_nav_eta_nu(self, in->eta, in->nu);
     if (est_mode(self)) {
         /* WAVE_FILTER: flag only the kinds with a sample newer than the one last handed over (dp_ctrl.h
          * meas_flags); the node's own nu (differenced speeds) is not a velocity sensor and is never flagged.

@@ -11,6 +11,16 @@
 
 #include <string.h>
 
+void dp_node_nav_eta_nu(const dp_node_t *self, dp_vec3_t eta, dp_vec3_t nu)
+{
+    eta[0] = self->nav.x_m;
+    eta[1] = self->nav.y_m;
+    eta[2] = self->nav.psi_rad;
+    nu[0] = self->nav.u_m_s;
+    nu[1] = self->nav.v_m_s;
+    nu[2] = self->nav.r_rad_s;
+}
+
 void dp_node_nav_body_speed(dp_node_t *self)
 {
     dp_vec3_t v_ned;
@@ -512,12 +522,7 @@ static void anchor_out_of_use(dp_node_t *self)
     dp_vec3_t eta;
     dp_vec3_t nu;
     unsigned k;
-    eta[0] = self->nav.x_m;
-    eta[1] = self->nav.y_m;
-    eta[2] = self->nav.psi_rad;
-    nu[0] = self->nav.u_m_s;
-    nu[1] = self->nav.v_m_s;
-    nu[2] = self->nav.r_rad_s;
+    dp_node_nav_eta_nu(self, eta, nu);
     for (k = 0u; k < ns->n_src; ++k) {
         const int pos = pos_ok && ns->src[k].have_pos && !ns->src[k].in_pos && !(ns->held_pos & (1u << k));
         const int att = att_ok && ns->src[k].have_att && !ns->src[k].in_att && !(ns->held_att & (1u << k));

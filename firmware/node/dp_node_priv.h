@@ -141,6 +141,8 @@ dp_status_t dp_node_nav_attitude_src(dp_node_t *self, unsigned k, dp_real_t yaw_
 /** Body surge/sway speed from the node's NED velocity and heading: [u, v, r] = J(psi)^T [vn, ve, r] (eq. 1), the
  *  nu the controller is given (D-NODE-3); refreshed whenever a nav sample is accepted (one source or the blend). */
 void dp_node_nav_body_speed(dp_node_t *self);
+/** eta and nu from the node's nav (one source or the blend): nu = [u, v, r] as kept by dp_node_nav_body_speed. */
+void dp_node_nav_eta_nu(const dp_node_t *self, dp_vec3_t eta, dp_vec3_t nu);
 /** Nav sources configured: 1, or 2 when NAV2_COMPID is set. */
 unsigned dp_node_navsel_count(const dp_node_t *self);
 /** Source of a nav message from (sysid, compid): 0 (A), 1 (B), or -1 (not a nav source of this node: the

@@ -18,6 +18,7 @@ import pytest
 from holdfast_sil import sim
 from holdfast_sil.config import fill_cffi
 from holdfast_sil.scenario import load_scenario
+from holdfast_sil.transport.thruster_drive import crc8_j1850
 from pymavlink.dialects.v20 import common as mavlink2
 
 REPO = Path(__file__).resolve().parents[2]
@@ -29,15 +30,6 @@ ALARM_NAV_STALE, ALARM_NAV_TIMEOUT = 1 << 0, 1 << 1
 ALARM_CTRL_REJECT, ALARM_EST_STALE = 1 << 5, 1 << 14   # dp_node.h
 MODE_AUTO = 1
 
-
-def crc8_j1850(can_id: int, data: bytes) -> int:
-    """CRC-8 SAE J1850 (poly 0x1D, init 0xFF, xorout 0xFF) over id (2 bytes LE) + data[1:8] (docs/node.md)."""
-    crc = 0xFF
-    for byte in bytes([can_id & 0xFF, (can_id >> 8) & 0xFF]) + bytes(data[1:8]):
-        crc ^= byte
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
 
 
 def test_node_alarms_and_bridges_the_scenarios_gnss_dropout() -> None:
