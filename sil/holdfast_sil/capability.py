@@ -26,6 +26,7 @@ keyed by the settings that affect it), so an interrupted analysis resumes where 
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import json
 import math
@@ -342,16 +343,24 @@ def capability_table(st: Settings, records: list[dict[str, Any]]) -> dict[tuple[
 # ---------------------------------------------------------------------------------------------------------------
 # quasi-static
 
+@functools.lru_cache(maxsize=8)
+def _vessel_of(scenario_name: str) -> Any:
+    """The vessel (vessels.VesselInfo) a scenario runs: its geometry and coefficient tables."""
+    from .scenario import load_scenario
+    return load_scenario(scenario_name).vessel
+
+
 def mean_load(row: EnvRow, theta_deg: float, st: Settings, n_omega: int = 2000) -> np.ndarray:
     """Mean environmental load (X N, Y N, N N m) on heading 0 for a table row, from the coefficient tables:
     0.5 C_w(g_w) rho_a V^2 L^2 + 0.5 C_c(g_c) rho_w V_c^2 L^2 + g(g_a) 2 int S(omega) T0(omega) d omega
     (L^3 for the yaw moments; the SIL environment's eq. 45 without its gusts and slowly varying part)."""
-    L = coeffs.GEOM.L_m
+    vessel = _vessel_of(st.scenario)
+    L = vessel.geom.L_m
     sea = SeaState()
-    wind = coeffs.read_table("wind_coeffs.csv")
-    cur = coeffs.read_table("current_coeffs.csv")
-    gdir = coeffs.read_table("wave_drift_dir.csv")
-    drift = coeffs.read_table("wave_drift_freq.csv")
+    wind = coeffs.read_table("wind_coeffs.csv", vessel.data_dir)
+    cur = coeffs.read_table("current_coeffs.csv", vessel.data_dir)
+    gdir = coeffs.read_table("wave_drift_dir.csv", vessel.data_dir)
+    drift = coeffs.read_table("wave_drift_freq.csv", vessel.data_dir)
 
     def at(tab: np.ndarray, g: float) -> np.ndarray:
         return np.array([np.interp(g % 360.0, tab[:, 0], tab[:, j], period=360.0) for j in (1, 2, 3)])

@@ -118,18 +118,20 @@ def cmd_bench(a: argparse.Namespace) -> int:
 
 
 def cmd_coeffs(a: argparse.Namespace) -> int:
-    import numpy as np
-
-    from . import coeffs
+    from . import vessels
+    try:
+        info = vessels.load_info(a.vessel)
+    except vessels.VesselError as exc:
+        print(f"coeffs: {exc}")
+        return 2
     if a.check:
-        bad = [n for n, arr in coeffs.tables().items()
-               if not np.allclose(coeffs.read_table(n), arr, rtol=1e-8, atol=1e-12)]
+        bad = vessels.check_data(info)
         if bad:
-            print("coefficient files differ from their models: " + ", ".join(bad))
+            print(f"coefficient files of {info.name} differ from their models: " + ", ".join(bad))
             return 1
-        print("coefficient files match their models")
+        print(f"coefficient files of {info.name} match their models")
         return 0
-    for p in coeffs.write_data():
+    for p in vessels.write_data(info):
         print(f"wrote {p}")
     return 0
 
@@ -223,6 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(fn=cmd_bench)
     c = sub.add_parser("coeffs", help="regenerate (or --check) the shipped coefficient data files")
     c.add_argument("--check", action="store_true")
+    c.add_argument("--vessel", default="paper", help="vessel name (config/vessels/NAME.toml) or vessel file")
     c.set_defaults(fn=cmd_coeffs)
     k = sub.add_parser("capability", help="DP capability rose (time domain on Dask, and quasi-static)")
     k.add_argument("--out", default="build/capability")

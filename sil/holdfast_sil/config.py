@@ -32,6 +32,8 @@ ENUMS: dict[str, tuple[str, tuple[str, ...]]] = {
 }
 #: tables a configuration may leave out (the firmware default then applies): the estimator, MEASURED by default
 OPTIONAL = {"nav", "conseq"}
+#: the vessel file's SIL-only table (vessels.py): never part of dp_ctrl_cfg_t, removed by load()
+VESSEL_KEY = "vessel"
 #: integer (non-real) fields
 INTS = {"alloc_enable", "ads.enable", "alloc.n_thr", "alloc.max_iter", "alloc.thr.n_sectors", "nav.reacq_n",
         "conseq.enable", "conseq.n_iter", "conseq.iter_case"}
@@ -56,6 +58,7 @@ def load(path: Path | str = DEFAULT_CONFIG, overrides: dict[str, Any] | None = N
     """Load the TOML file, apply overrides, add the derived fields and check the shape."""
     with open(path, "rb") as fh:
         cfg = tomllib.load(fh)
+    cfg.pop(VESSEL_KEY, None)  # the SIL's [vessel] table of a vessel file (vessels.py), not the controller's
     if overrides:
         cfg = deep_merge(cfg, overrides)
     return derive(cfg)

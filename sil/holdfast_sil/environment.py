@@ -28,6 +28,7 @@ import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -220,16 +221,18 @@ class Environment:
     """
 
     def __init__(self, sea: SeaState, duration_s: float, dt_grid: float, seed: int,
-                 geom: coeffs.ShipGeometry = coeffs.GEOM) -> None:
+                 geom: coeffs.ShipGeometry = coeffs.GEOM, data_dir: Path = coeffs.DATA) -> None:
         self.sea = sea
         self.geom = geom
+        self.data_dir = Path(data_dir)  # the vessel's coefficient tables (vessels.py; the paper's: data/)
         self.dt_grid = float(dt_grid)
         self._inv_dt = 1.0 / self.dt_grid
         self.seed = int(seed)
         key = None
         if _PRECOMPUTED_MAX:
             # every precomputed series depends on these, none on the directions (used only by load())
-            key = (tuple(getattr(sea, f) for f in _SERIES_FIELDS), float(duration_s), self.dt_grid, self.seed, geom)
+            key = (tuple(getattr(sea, f) for f in _SERIES_FIELDS), float(duration_s), self.dt_grid, self.seed, geom,
+                   str(self.data_dir))
             hit = _PRECOMPUTED.pop(key, None)
             if hit is not None:
                 _PRECOMPUTED[key] = hit  # most recently used last
@@ -244,14 +247,14 @@ class Environment:
         n = int(math.ceil(duration_s / dt_grid)) + 8
         self.t_grid = np.arange(n) * dt_grid
         L = geom.L_m
-        self._wind_lut = coeffs.periodic_lookup(coeffs.read_table("wind_coeffs.csv"))
-        self._cur_lut = coeffs.periodic_lookup(coeffs.read_table("current_coeffs.csv"))
-        self._dir_lut = coeffs.periodic_lookup(coeffs.read_table("wave_drift_dir.csv"))
+        self._wind_lut = coeffs.periodic_lookup(coeffs.read_table("wind_coeffs.csv", self.data_dir))
+        self._cur_lut = coeffs.periodic_lookup(coeffs.read_table("current_coeffs.csv", self.data_dir))
+        self._dir_lut = coeffs.periodic_lookup(coeffs.read_table("wave_drift_dir.csv", self.data_dir))
         # (a, b - a) per 1-deg interval for load(): the differences formed once here instead of at every call
         self._wind_ld, self._cur_ld, self._dir_ld = (
             [(a[0], a[1], a[2], b[0] - a[0], b[1] - a[1], b[2] - a[2]) for a, b in zip(lut, lut[1:], strict=False)]
             for lut in (self._wind_lut, self._cur_lut, self._dir_lut))
-        drift = coeffs.read_table("wave_drift_freq.csv")
+        drift = coeffs.read_table("wave_drift_freq.csv", self.data_dir)
 
         # ---- wind: V(t) = V10 + sum_k sqrt(2 S(f_k) df_k) cos(2 pi f_k t + phi_k) (Davenport)
         V10 = sea.wind_kn * KNOT

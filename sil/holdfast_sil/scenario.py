@@ -5,6 +5,8 @@ thruster model and limits, and overrides of the controller configuration (config
 observer and law choice and gains. Angles in scenario files are in degrees; the controller gets radians.
 
     name, title, paper, duration_s, seed, physics_hz
+    vessel      "paper" (default: config/holdfast.toml) | a name in config/vessels/ | a vessel file path
+                (vessels.py): the base configuration, the hull and the environment's coefficient tables
     [initial]   eta = [x m, y m, psi deg], nu = [u m/s, v m/s, r deg/s], f_N = [...], alpha_deg = [...]
     [setpoint]  eta_d = [x m, y m, psi deg]
     [sea]       case = 1 | 2 (Table 2, data/sea_states.toml) or "none"; any SeaState field overrides
@@ -30,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from . import config as cfgmod
+from . import vessels
 from .environment import SeaState, sea_state_from
 from .sensors import SensorError, SensorsCfg, sensors_from
 from .thrusters import Fault, ThrusterSpec
@@ -42,7 +45,7 @@ PAPER_SCENARIOS = ["sec41-sftc", "sec41-nitsm", "case1-sftc-smdo", "case1-sftc-a
                    "case2-ftc-ado-ads"]
 
 TOP_KEYS = {"name", "title", "paper", "duration_s", "seed", "physics_hz", "initial", "setpoint", "sea",
-            "thrusters", "config", "variant_of", "notes", "waves", "sensors", "controller", "metrics"}
+            "thrusters", "config", "variant_of", "notes", "waves", "sensors", "controller", "metrics", "vessel"}
 #: keys of the sub-tables build() reads ([sea] is checked against SeaState, [config] against the config file)
 TABLE_KEYS = {
     "initial": {"eta", "nu", "f_N", "alpha_deg"},
@@ -115,6 +118,7 @@ class Scenario:
     rao_file: str = "wave_rao.csv"
     nav: str = "measured"     # [controller] nav
     metrics_from_s: float = 0.0
+    vessel: vessels.VesselInfo = vessels.PAPER
 
     @property
     def title(self) -> str:
@@ -204,10 +208,23 @@ def _set_nav_mode(ctrl_cfg: dict[str, Any], nav: str) -> bool:
 
 
 def build(raw: dict[str, Any], base_config: Path = cfgmod.DEFAULT_CONFIG) -> Scenario:
-    """Validate a scenario's raw tables and derive the Scenario; every malformed value is a ScenarioError."""
+    """Validate a scenario's raw tables and derive the Scenario; every malformed value is a ScenarioError.
+
+    A scenario's ``vessel`` key, when given, names the base configuration (its vessel file) in place of
+    ``base_config``."""
     unknown = set(raw) - TOP_KEYS
     if unknown:
         raise ScenarioError(f"unknown top-level keys {sorted(unknown)}")
+    vessel = vessels.PAPER
+    if "vessel" in raw or base_config != cfgmod.DEFAULT_CONFIG:
+        vname = raw.get("vessel", str(base_config))
+        if not isinstance(vname, str):
+            raise ScenarioError(f"vessel = {vname!r}: expected a vessel name or a vessel file path")
+        try:
+            vessel = vessels.load_info(vname)
+        except vessels.VesselError as exc:
+            raise ScenarioError(str(exc)) from exc
+        base_config = vessel.config_path
     name = str(raw.get("name", "unnamed"))
     duration = _num(raw.get("duration_s", 500.0), "duration_s")
     if not 0 < duration <= 1.0e5:
@@ -325,7 +342,7 @@ def build(raw: dict[str, Any], base_config: Path = cfgmod.DEFAULT_CONFIG) -> Sce
                    nu0=nu0, eta_d=eta_d, sea=sea, apply=apply, specs=specs, f0=f0, alpha0=alpha0,
                    faults=faults, ctrl_cfg=ctrl_cfg, sensors=sens, waves_enabled=waves_on,
                    rao_scale=(scale[0], scale[1], scale[2]), rao_file=rao_file, nav=str(nav),
-                   metrics_from_s=mfrom)
+                   metrics_from_s=mfrom, vessel=vessel)
     n_sub = physics_hz * scn.dt_s
     if abs(n_sub - round(n_sub)) > 1e-9 or round(n_sub) < 1:
         raise ScenarioError(f"physics_hz ({physics_hz}) must be a whole multiple of the control rate "

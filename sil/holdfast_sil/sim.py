@@ -118,7 +118,8 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
     t_wall0 = time.perf_counter()
     env: Environment | NoEnvironment
     if scn.sea.enabled:
-        env = Environment(scn.sea, scn.duration_s + 2 * dt, h / 2.0, scn.seed)
+        env = Environment(scn.sea, scn.duration_s + 2 * dt, h / 2.0, scn.seed, scn.vessel.geom,
+                          scn.vessel.data_dir)
     else:
         env = NoEnvironment()
     wm = None

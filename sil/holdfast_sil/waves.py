@@ -184,8 +184,13 @@ class WaveMotion:
     @classmethod
     def from_environment(cls, env: Any, scale: Sequence[float] = (1.0, 1.0, 1.0),
                          rao_file: Path | str = RAO_FILE) -> WaveMotion:
-        """The first-order motion of the sea an ``environment.Environment`` drew (its wave components)."""
-        return cls(env.wave_omega, env.wave_amp, env.wave_phase, env.sea.wave_from_deg, scale, rao_file)
+        """The first-order motion of the sea an ``environment.Environment`` drew (its wave components); a table
+        name is looked up in the environment's vessel data directory first (vessels.py)."""
+        p = Path(rao_file)
+        data_dir = getattr(env, "data_dir", coeffs.DATA)
+        if not p.is_absolute() and not p.exists() and (Path(data_dir) / p).exists():
+            p = Path(data_dir) / p
+        return cls(env.wave_omega, env.wave_amp, env.wave_phase, env.sea.wave_from_deg, scale, p)
 
     def elevation(self, t: float) -> float:
         """zeta(t) at the origin, m."""
