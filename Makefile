@@ -8,6 +8,7 @@
 #   make ranges  range report of every state and signal of the step, declared ranges, Q formats (build/ranges/)
 #   make capability  DP capability rose (time domain on Dask + quasi-static), build/capability/
 #   make pil     the DP node's board image on an emulated Cortex-M4F in the loop (Case 2, default scheme)
+#   make holdfastd VESSEL=supply76   the node daemon for another vessel file (config/vessels/), docs/vessels.md
 #
 # Every fragment in mk/ appends its tests to TEST_TARGETS.
 
@@ -15,6 +16,18 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 
 BUILD ?= build
+# Install stamps are per machine, not per vessel build
+STAMPS := $(BUILD)/stamps
+# VESSEL=NAME builds the firmware (core, node, holdfastd, cross images) from config/vessels/NAME.toml into
+# $(BUILD)/vessel-NAME/ instead of the paper's ship (config/holdfast.toml) in $(BUILD)/; docs/vessels.md.
+VESSEL ?=
+ifneq ($(strip $(VESSEL)),)
+CONFIG := config/vessels/$(VESSEL).toml
+BUILD := $(BUILD)/vessel-$(VESSEL)
+ifeq ($(wildcard $(CONFIG)),)
+$(error VESSEL=$(VESSEL): no vessel file $(CONFIG))
+endif
+endif
 VENV ?= .venv
 PY := $(abspath $(VENV))/bin/python
 CC ?= cc

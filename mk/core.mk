@@ -4,7 +4,7 @@ CORE_DIR := firmware/core
 CORE_SRC := $(wildcard $(CORE_DIR)/*.c)
 CORE_HDR := $(wildcard $(CORE_DIR)/*.h)
 GEN_DIR := $(BUILD)/gen
-CONFIG := config/holdfast.toml
+CONFIG ?= config/holdfast.toml
 GEN_CFG_C := $(GEN_DIR)/dp_default_cfg.c
 
 WARN := -std=c99 -Wall -Wextra -pedantic -Wmissing-prototypes -Wconversion -Wshadow -Wvla \

@@ -4,7 +4,7 @@
 APT_LIST := tools/deps/apt.txt
 PIP_REQ := sil/requirements.txt
 PIP_REQ_NODEPS := sil/requirements-nodeps.txt
-STAMPS := $(BUILD)/stamps
+STAMPS ?= $(BUILD)/stamps
 
 .PHONY: deps
 deps: $(STAMPS)/apt $(STAMPS)/venv

@@ -117,6 +117,16 @@ def cmd_bench(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_vessel(a: argparse.Namespace) -> int:
+    from .vessel_report import BASES, write_vessel
+    if a.vessel not in BASES:
+        print(f"vessel: no report scenarios for {a.vessel!r} (known: {', '.join(sorted(BASES))})")
+        return 2
+    path = write_vessel(a.vessel, Path(a.out or f"build/vessel-{a.vessel}"), a.jobs)
+    print(f"wrote {path}")
+    return 0
+
+
 def cmd_coeffs(a: argparse.Namespace) -> int:
     from . import vessels
     try:
@@ -223,6 +233,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--repeat", type=int, default=5)
     b.add_argument("--variant", choices=sorted(linkmod.VARIANTS), default="double")
     b.set_defaults(fn=cmd_bench)
+    v = sub.add_parser("vessel", help="a vessel's report section: its scenarios intact and with each single "
+                       "thruster failure")
+    v.add_argument("vessel", help="vessel name (config/vessels/NAME.toml)")
+    v.add_argument("--out", default=None, help="output directory (default build/vessel-NAME)")
+    v.add_argument("--jobs", type=int, default=0)
+    v.set_defaults(fn=cmd_vessel)
     c = sub.add_parser("coeffs", help="regenerate (or --check) the shipped coefficient data files")
     c.add_argument("--check", action="store_true")
     c.add_argument("--vessel", default="paper", help="vessel name (config/vessels/NAME.toml) or vessel file")

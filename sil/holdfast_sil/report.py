@@ -222,7 +222,8 @@ def ratio_text(mets: dict[str, dict[str, Any]]) -> list[str]:
     return out
 
 
-def write_report(outdir: Path, n_jobs: int = 0, with_convergence: bool = True, with_seagoing: bool = True) -> Path:
+def write_report(outdir: Path, n_jobs: int = 0, with_convergence: bool = True, with_seagoing: bool = True,
+                 with_vessels: bool = True) -> Path:
     """Run all paper scenarios (and the seagoing ones), write figures, metrics and report.md into outdir."""
     t0 = time.perf_counter()
     outdir.mkdir(parents=True, exist_ok=True)
@@ -243,6 +244,14 @@ def write_report(outdir: Path, n_jobs: int = 0, with_convergence: bool = True, w
         (outdir / "seagoing.json").write_text(json.dumps({"runs": smets, "estimator_pending": pending},
                                                          indent=2) + "\n")
         md += "\n".join(seagoing_md(sruns, smets, sfigs, pending)) + "\n"
+    if with_vessels:  # the other vessels (docs/vessels.md): intact and every single thruster failure
+        from . import vessel_report
+        vj = {}
+        for v in vessel_report.BASES:
+            rows = vessel_report.run_vessel(v, n_jobs)
+            vj[v] = {b: [r.as_dict() for r in rs] for b, rs in rows.items()}
+            md += "\n" + "\n".join(vessel_report.section_md(v, rows)) + "\n"
+        (outdir / "vessels.json").write_text(json.dumps(vj, indent=2) + "\n")
     path = outdir / "report.md"
     path.write_text(md)
     return path
