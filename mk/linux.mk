@@ -17,6 +17,7 @@ $(BUILD)/linux/%.o: $(LINUX_DIR)/%.c $(LINUX_HDR) $(NODE_HDR) $(CORE_HDR) $(NODE
 
 $(HOLDFASTD): $(LINUX_OBJ) $(BUILD)/host-float/libholdfast_node.a $(BUILD)/host-float/libholdfast_core.a
 	$(CC) -o $@ $(LINUX_OBJ) $(BUILD)/host-float/libholdfast_node.a $(BUILD)/host-float/libholdfast_core.a -lm
+	@cp $(CONFIG) $(@D)/holdfastd.toml  # the vessel file it was built from (the SIL's daemon link compares with it)
 
 .PHONY: holdfastd
 holdfastd: $(HOLDFASTD)

@@ -9,6 +9,13 @@
 
 NODE_DIR := firmware/node
 NODE_DBC := $(NODE_DIR)/holdfast.dbc
+ifneq ($(strip $(VESSEL)),)
+# a vessel build (VESSEL=NAME, Makefile): the DBC with the vessel's thrust scaling (tools/codegen/gen_dbc.py)
+NODE_DBC := $(GEN_DIR)/holdfast.dbc
+$(NODE_DBC): $(NODE_DIR)/holdfast.dbc $(CONFIG) tools/codegen/gen_dbc.py sil/holdfast_sil/dbc.py | deps
+	@mkdir -p $(dir $@)
+	$(PY) tools/codegen/gen_dbc.py $(CONFIG) $@
+endif
 NODE_SRC := $(wildcard $(NODE_DIR)/*.c)
 NODE_HDR := $(wildcard $(NODE_DIR)/*.h)
 GEN_CAN_DIR := $(GEN_DIR)/can

@@ -1,10 +1,11 @@
 # Python side: cffi modules over the firmware, pytest, lint and type-check.
 
 PY_EXT := sil/holdfast_sil/.built
-PY_EXT_DEPS := $(CORE_SRC) $(CORE_HDR) $(GEN_CFG_C) sil/holdfast_sil/_ffi_build.py $(wildcard firmware/node/*.c firmware/node/*.h) $(wildcard sil/csrc/*.c sil/csrc/*.h)
+PY_EXT_DEPS := $(CORE_SRC) $(CORE_HDR) $(GEN_CFG_C) sil/holdfast_sil/_ffi_build.py $(wildcard firmware/node/*.c firmware/node/*.h) $(wildcard sil/csrc/*.c sil/csrc/*.h) firmware/node/holdfast.dbc sil/holdfast_sil/dbc.py $(wildcard config/vessels/*.toml)
 
+# --vessels: the node (double) of every vessel file whose thrusters need their own DBC scaling (docs/vessels.md)
 $(PY_EXT): $(PY_EXT_DEPS) | deps
-	$(PY) -m holdfast_sil._ffi_build --variant all
+	$(PY) -m holdfast_sil._ffi_build --variant all --vessels
 	@touch $@
 
 .PHONY: pybind test-py lint

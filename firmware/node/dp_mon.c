@@ -160,16 +160,19 @@ uint32_t dp_mon_thr_step(dp_mon_t *self, const dp_mon_thr_in_t *in, unsigned n, 
             continue;
         }
         f_sum += DP_FABS(x->f_fb_N);
-        /* MON-4: implausible feedback |f_fb| > fb_max_rel max(f_max, f_hat), or non-finite */
-        lim = c->fb_max_rel * ((x->f_max_N > m->f_hat_N) ? x->f_max_N : m->f_hat_N);
+        /* MON-4: implausible feedback |f_fb| > fb_max_rel max(f_max, -f_min, |f_hat|), or non-finite */
+        lim = (x->f_max_N > -x->f_min_N) ? x->f_max_N : -x->f_min_N;
+        lim = c->fb_max_rel * ((lim > DP_FABS(m->f_hat_N)) ? lim : DP_FABS(m->f_hat_N));
         if (!dp_isfinite(x->f_fb_N) || !dp_isfinite(x->alpha_fb_rad) || DP_FABS(x->f_fb_N) > lim) {
             m->fault |= DP_MON_THR_IMPLAUS;
         } else if (!m->synced) {
             thr_resync(m, x); /* first period of tracking: seed the model from the feedback */
             m->synced = 1u;
         } else {
-            /* MON-1 thrust: f_hat += dt dp_sat((clamp(f_cmd, 0, f_max) - f_hat) / T_f, -df_dn, df_up) */
-            fc = dp_sat(x->f_cmd_N, DP_R(0.0), x->f_max_N > DP_R(0.0) ? x->f_max_N : DP_R(0.0));
+            /* MON-1 thrust: f_hat += dt dp_sat((clamp(f_cmd, min(f_min, 0), f_max) - f_hat) / T_f, -df_dn, df_up)
+             * (a reversible or tunnel thruster follows its astern commands; a unidirectional one floors at 0) */
+            fc = dp_sat(x->f_cmd_N, (x->f_min_N < DP_R(0.0)) ? x->f_min_N : DP_R(0.0),
+                        x->f_max_N > DP_R(0.0) ? x->f_max_N : DP_R(0.0));
             fdot = lag_rate(fc - m->f_hat_N, c->T_f_s, dt, x->df_dn_N_s, x->df_up_N_s);
             m->f_hat_N += dt * fdot;
             /* MON-2, MON-3: b_f = f_band + f_band_rel |f_hat| + band_t |f_hat_dot|;

@@ -111,6 +111,8 @@ typedef struct {
     dp_real_t f_fb_N;          /**< feedback now, N */
     dp_real_t alpha_fb_rad;    /**< feedback now, rad */
     dp_real_t f_max_N;         /**< the thruster's limits now (eq. 44; hot writes are picked up) */
+    dp_real_t f_min_N;         /**< < 0: reverse thrust down to f_min_N (reversible azimuth, tunnel: D-ALLOC-10);
+                                    >= 0: unidirectional, the model's floor is 0 */
     dp_real_t df_up_N_s, df_dn_N_s, dalpha_max_rad_s;
 } dp_mon_thr_in_t;
 

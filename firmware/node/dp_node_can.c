@@ -23,9 +23,9 @@ DP_STATIC_ASSERT(HOLDFAST_CAN_THR1_FB_FRAME_ID == DP_NODE_CAN_ID_FB0, fb_id_matc
 DP_STATIC_ASSERT(HOLDFAST_CAN_THR8_FB_FRAME_ID == DP_NODE_CAN_ID_FB0 + 7u, fb8_id_matches_dbc);
 DP_STATIC_ASSERT(HOLDFAST_CAN_THR1_CMD_LENGTH == 8u && HOLDFAST_CAN_THR1_FB_LENGTH == 8u, frames_are_8_bytes);
 
-/* Physical ranges of the DBC signals (the generated *_is_in_range checks the raw values on receive). */
-#define CMD_F_MIN_N (-163840.0f)
-#define CMD_F_MAX_N (163835.0f)
+/* Physical range of the azimuth signals (the generated *_is_in_range checks the raw values on receive). The
+ * thrust signals' ranges are per thruster: the DBC is generated for the vessel (tools/codegen/gen_dbc.py), and
+ * dp_node_can_thrust_range reads them back from the generated codec. */
 #define CMD_A_MAX_RAD (3.1416f)
 
 uint8_t dp_node_crc8(uint32_t id, const uint8_t data[8])
@@ -61,10 +61,38 @@ static float clampf(float x, float lo, float hi)
 
 #define DP_NODE_THR_LIST(X) X(1) X(2) X(3) X(4) X(5) X(6) X(7) X(8)
 
+int dp_node_can_thrust_range(unsigned i, float *lo_N, float *hi_N)
+{
+    /* the physical values of the 16-bit signed raw extremes, the narrower of the command and feedback signal */
+    switch (i + 1u) {
+#define DP_NODE_THRUST_RANGE(n)                                                                             \
+    case n: {                                                                                               \
+        const float c_lo = holdfast_can_thr##n##_cmd_thrust_sp_decode((int16_t)INT16_MIN);                  \
+        const float c_hi = holdfast_can_thr##n##_cmd_thrust_sp_decode((int16_t)INT16_MAX);                  \
+        const float f_lo = holdfast_can_thr##n##_fb_thrust_decode((int16_t)INT16_MIN);                      \
+        const float f_hi = holdfast_can_thr##n##_fb_thrust_decode((int16_t)INT16_MAX);                      \
+        *lo_N = (c_lo > f_lo) ? c_lo : f_lo;                                                                \
+        *hi_N = (c_hi < f_hi) ? c_hi : f_hi;                                                                \
+        return 0;                                                                                           \
+    }
+        DP_NODE_THR_LIST(DP_NODE_THRUST_RANGE)
+#undef DP_NODE_THRUST_RANGE
+    default:
+        break;
+    }
+    *lo_N = 0.0f;
+    *hi_N = 0.0f;
+    return -1;
+}
+
 void dp_node_can_pack_cmd(unsigned i, uint8_t counter, uint8_t enable, float f_N, float alpha_rad, uint8_t out[8])
 {
-    const float f = clampf(f_N, CMD_F_MIN_N, CMD_F_MAX_N);
+    float f_lo;
+    float f_hi;
+    float f;
     const float a = clampf(alpha_rad, -CMD_A_MAX_RAD, CMD_A_MAX_RAD);
+    (void)dp_node_can_thrust_range(i, &f_lo, &f_hi);
+    f = clampf(f_N, f_lo, f_hi);
     memset(out, 0, 8);
     switch (i + 1u) {
 #define DP_NODE_PACK_CMD(n)                                                                                 \

@@ -55,6 +55,7 @@ dp_status_t dp_node_validate_cfg(const dp_node_cfg_t *cfg)
 {
     const dp_real_t dt = cfg->ctrl.dt_s;
     uint32_t dt_us;
+    unsigned i;
     if (!real_in(dt, DP_R(1e-3), DP_R(10.0))) {
         return DP_ERR_INVAL;
     }
@@ -103,6 +104,19 @@ dp_status_t dp_node_validate_cfg(const dp_node_cfg_t *cfg)
     }
     if (cfg->ctrl.alloc.n_thr < 1u || cfg->ctrl.alloc.n_thr > DP_N_THR_MAX) {
         return DP_ERR_INVAL;
+    }
+    for (i = 0u; i < cfg->ctrl.alloc.n_thr; ++i) {
+        /* the CAN codec must carry the thruster's range: commands within [f_min, f_max], feedback up to the
+         * monitor's implausibility limit 1.5 max(f_max, -f_min) (MON-4); a DBC for another vessel comes from
+         * tools/codegen/gen_dbc.py (docs/vessels.md) */
+        const dp_thruster_cfg_t *t = &cfg->ctrl.alloc.thr[i];
+        const dp_real_t reach = (t->f_max_N > -t->f_min_N) ? t->f_max_N : -t->f_min_N;
+        float lo;
+        float hi;
+        if (dp_node_can_thrust_range(i, &lo, &hi) != 0 || !((dp_real_t)hi >= DP_R(1.5) * reach) ||
+            !((dp_real_t)lo <= DP_R(-1.5) * reach)) {
+            return DP_ERR_RANGE;
+        }
     }
     if (dp_mon_check_cfg(&cfg->mon) != DP_OK) { /* monitors (dp_mon.h) */
         return DP_ERR_INVAL;
@@ -305,6 +319,7 @@ static int mon_thr_tick(dp_node_t *self)
         in[i].f_fb_N = th->f_fb_N;
         in[i].alpha_fb_rad = th->alpha_fb_rad;
         in[i].f_max_N = lim->f_max_N;
+        in[i].f_min_N = lim->f_min_N;
         in[i].df_up_N_s = lim->df_up_N_s;
         in[i].df_dn_N_s = lim->df_dn_N_s;
         in[i].dalpha_max_rad_s = lim->dalpha_max_rad_s;

@@ -45,12 +45,14 @@ DP_STATIC_ASSERT(sizeof(dp_node_cfg_t) < 65535u, cfg_offsets_fit_u16);
 #define PR(nm, fld, lo, hi, fl) P(nm, PT_REAL, fl, fld, lo, hi)
 #define PV3(pre, fld, lo, hi, fl) PR(pre "_X", fld[0], lo, hi, fl), PR(pre "_Y", fld[1], lo, hi, fl), \
                                   PR(pre "_N", fld[2], lo, hi, fl)
-/* Thrust limits cannot exceed the CAN frame's thrust range (holdfast.dbc THRUST_SP: +-163835 N). */
+/* Thrust limits: the table's bounds are wide (+-2 MN); what the node's CAN codec can carry decides
+ * (dp_node_validate_cfg: 1.5 max(f_max, -f_min) within the thruster's THRUST_SP / THRUST range, +-163835 N in the
+ * shipped holdfast.dbc, the vessel's own scaling in a vessel build: docs/vessels.md). */
 #define PTHR(i)                                                                                                    \
     PR("THR" #i "_X", ctrl.alloc.thr[i - 1].x_m, -500.0f, 500.0f, PF_COLD),                                        \
     PR("THR" #i "_Y", ctrl.alloc.thr[i - 1].y_m, -500.0f, 500.0f, PF_COLD),                                        \
-    PR("THR" #i "_FMIN", ctrl.alloc.thr[i - 1].f_min_N, -163840.0f, 163835.0f, 0u),                                \
-    PR("THR" #i "_FMAX", ctrl.alloc.thr[i - 1].f_max_N, 0.0f, 163835.0f, 0u),                                      \
+    PR("THR" #i "_FMIN", ctrl.alloc.thr[i - 1].f_min_N, -2.0e6f, 2.0e6f, 0u),                                      \
+    PR("THR" #i "_FMAX", ctrl.alloc.thr[i - 1].f_max_N, 0.0f, 2.0e6f, 0u),                                         \
     PR("THR" #i "_DFUP", ctrl.alloc.thr[i - 1].df_up_N_s, 0.0f, 1e7f, 0u),                                         \
     PR("THR" #i "_DFDN", ctrl.alloc.thr[i - 1].df_dn_N_s, 0.0f, 1e7f, 0u),                                         \
     PR("THR" #i "_DAMAX", ctrl.alloc.thr[i - 1].dalpha_max_rad_s, 0.0f, 10.0f, 0u),                                \

@@ -46,6 +46,9 @@ typedef struct {
 /* ---- dp_node_can.c: generated-codec wrappers ---- */
 
 /** Pack the command frame of thruster i (0-based) with its CRC. Values are clamped to the DBC ranges. */
+/** Physical thrust range (N) of thruster i's CAN signals (command and feedback, the narrower); -1 for i >= 8.
+ *  The node refuses a configuration whose thruster limits (x 1.5 for the feedback, MON-4) do not fit. */
+int dp_node_can_thrust_range(unsigned i, float *lo_N, float *hi_N);
 void dp_node_can_pack_cmd(unsigned i, uint8_t counter, uint8_t enable, float f_N, float alpha_rad, uint8_t out[8]);
 
 /** Unpack the feedback frame of thruster i. Returns 0, or -1 if a raw value is outside the DBC range. */

@@ -115,26 +115,40 @@ NODE_CDEF_EXTRA = """
 """
 
 
-def ensure_node_gen() -> None:
-    """Generate the CAN codec (cantools, from holdfast.dbc) and the MAVLink C library (mavgen) if missing/stale."""
-    dbc = NODE / "holdfast.dbc"
-    can_h = GEN_CAN / "holdfast_can.h"
+def ensure_node_gen(factors: list[float] | None = None) -> Path:
+    """Generate the CAN codec (cantools, from holdfast.dbc, or the vessel's DBC for thrust factors other than the
+    shipped ones: holdfast_sil.dbc) and the MAVLink C library (mavgen) if missing/stale. Returns the codec's
+    directory."""
+    from holdfast_sil import dbc as dbcmod
+    if factors is None or dbcmod.is_default(factors):
+        dbc, gen_can = NODE / "holdfast.dbc", GEN_CAN
+    else:
+        dbc, gen_can = dbcmod.dbc_path(factors, BUILD), BUILD / "gen" / f"can-{dbcmod.signature(factors)}"
+    can_h = gen_can / "holdfast_can.h"
     if not can_h.exists() or can_h.stat().st_mtime < dbc.stat().st_mtime:
-        subprocess.run([sys.executable, str(REPO / "tools" / "codegen" / "gen_can.py"), str(dbc), str(GEN_CAN)],
+        subprocess.run([sys.executable, str(REPO / "tools" / "codegen" / "gen_can.py"), str(dbc), str(gen_can)],
                        check=True)
     if not (GEN_MAV / "common" / "mavlink.h").exists():
         subprocess.run([sys.executable, str(REPO / "tools" / "codegen" / "gen_mavlink.py"), str(GEN_MAV)],
                        check=True, stdout=subprocess.DEVNULL)
+    return gen_can
 
 
-def build_node(variant: str) -> Path:
+def node_module_name(variant: str, factors: list[float] | None = None) -> str:
+    """_hf_node_d / _hf_node_f, with the DBC's signature appended for a vessel's own thrust scaling."""
+    from holdfast_sil import dbc as dbcmod
+    base = "_hf_node_d" if variant == "double" else "_hf_node_f"
+    return base if factors is None or dbcmod.is_default(factors) else f"{base}_{dbcmod.signature(factors)}"
+
+
+def build_node(variant: str, factors: list[float] | None = None) -> Path:
     """The node with the core and the generated codecs; cdef = the preprocessed NODE_HEADERS (dp_node.h includes
-    dp_ctrl.h)."""
+    dp_ctrl.h). factors: thrust scaling of a vessel's DBC (holdfast_sil.dbc; None: the shipped DBC)."""
     double = variant == "double"
-    name = "_hf_node_d" if double else "_hf_node_f"
+    name = node_module_name(variant, factors)
     defines = ["-DDP_REAL_DOUBLE=1"] if double else ["-DDP_REAL_DOUBLE=0"]
     ensure_gen_cfg()
-    ensure_node_gen()
+    gen_can = ensure_node_gen(factors)
     ffi = cffi.FFI()
     headers = [h for h in NODE_HEADERS if (NODE / h).exists()]
     ffi.cdef(preprocess_headers(headers, defines, [NODE, CORE]) + NODE_CDEF_EXTRA)
@@ -144,13 +158,13 @@ def build_node(variant: str) -> Path:
         f"holdfast_sil.{name}",
         "".join(f'#include "{h}"\n' for h in headers),
         sources=sources,
-        include_dirs=[str(NODE), str(CORE), str(GEN_CAN)],
+        include_dirs=[str(NODE), str(CORE), str(gen_can)],
         define_macros=[("DP_REAL_DOUBLE", "1" if double else "0")],
         extra_compile_args=["-std=c99", "-O2", "-Wall", "-Wextra", "-Wno-unused-parameter",
                             "-isystem", str(GEN_MAV)],
         libraries=["m"],
     )
-    tmp = BUILD / "cffi" / f"node-{variant}"
+    tmp = BUILD / "cffi" / f"node-{variant}" / name
     tmp.mkdir(parents=True, exist_ok=True)
     so = Path(ffi.compile(tmpdir=str(tmp), verbose=False))
     return install(so)
@@ -183,11 +197,23 @@ def build_plant() -> Path:
 def main() -> int:
     ap = argparse.ArgumentParser(description="build holdfast cffi modules")
     ap.add_argument("--variant", choices=["double", "float", "all"], default="all")
+    ap.add_argument("--vessels", action="store_true",
+                    help="also the double node of every vessel file (config/vessels/) whose thrust scaling needs "
+                         "its own DBC (holdfast_sil.dbc)")
     args = ap.parse_args()
     for v in (["double", "float"] if args.variant == "all" else [args.variant]):
         print(f"built {build(v)}")
         if (NODE / "dp_node.h").exists():
             print(f"built {build_node(v)}")
+    if args.vessels and (NODE / "dp_node.h").exists():
+        from holdfast_sil import config as cfgmod
+        from holdfast_sil import dbc as dbcmod
+        done = set()
+        for path in sorted((REPO / "config" / "vessels").glob("*.toml")):
+            factors = dbcmod.thrust_factors(cfgmod.load(path))
+            if not dbcmod.is_default(factors) and dbcmod.signature(factors) not in done:
+                done.add(dbcmod.signature(factors))
+                print(f"built {build_node('double', factors)} ({path.name})")
     print(f"built {build_plant()}")
     return 0
 

@@ -169,6 +169,55 @@ static void test_silent_thrust_failure_trips_fast(void **state)
     assert_int_equal(dp_mon_thr_step(m, &good, 1u, NULL), 0u);
 }
 
+/* A reversible or tunnel thruster (f_min < 0, D-ALLOC-10): astern commands are followed by the model (it once
+ * floored them at 0 and excluded every tunnel thruster the first time it pushed to port), and a silent failure
+ * while running astern still trips. The drive is the SIL's, symmetric +-200 kN, 40 kN/s. */
+static void test_reverse_thrust_followed_and_failure_trips(void **state)
+{
+    (void)state;
+    dp_mon_t *m = mon_fresh();
+    double f = 0.0;
+    double s_max = 0.0;
+    int k;
+    uint32_t newly = 0u;
+    double f_cmd = 0.0; /* the previous period's command, which the drive has just executed */
+    for (k = 0; k < 1200; ++k) {
+        const double t = k * DT;
+        dp_mon_thr_in_t in = thr_in(f_cmd, PI / 2, f, PI / 2, 1);
+        in.f_max_N = (dp_real_t)200e3;
+        in.f_min_N = (dp_real_t)-200e3;
+        in.df_up_N_s = in.df_dn_N_s = (dp_real_t)40e3;
+        in.dalpha_max_rad_s = (dp_real_t)0.0;
+        assert_int_equal(dp_mon_thr_step(m, &in, 1u, NULL), 0u);
+        s_max = fmax(s_max, (double)m->thr[0].s_f_Ns);
+        f_cmd = 70e3 * sin(0.05 * t) - ((((int)(t / 25.0)) % 2) ? 120e3 : 0.0); /* within +-190 kN */
+        for (int j = 0; j < 5; ++j) { /* lag T_f = 1 s, rate 40 kN/s, Euler at 50 Hz */
+            double r = (f_cmd - f) / 1.0;
+            r = r > 40e3 ? 40e3 : (r < -40e3 ? -40e3 : r);
+            f += 0.02 * r;
+        }
+    }
+    assert_true(s_max < 0.5 * (double)m->cfg.f_cusum_Ns);
+    for (k = 1; k <= 20; ++k) { /* fails silently while commanded astern: feedback 0 */
+        dp_mon_thr_in_t in = thr_in(-150e3, PI / 2, 0.0, PI / 2, 1);
+        in.f_max_N = (dp_real_t)200e3;
+        in.f_min_N = (dp_real_t)-200e3;
+        in.df_up_N_s = in.df_dn_N_s = (dp_real_t)40e3;
+        in.dalpha_max_rad_s = (dp_real_t)0.0;
+        if (dp_mon_thr_step(m, &in, 1u, &newly) != 0u) {
+            break;
+        }
+    }
+    assert_true(k <= 10);
+    assert_int_equal(m->thr[0].fault, DP_MON_THR_F_TRACK);
+    /* a unidirectional thruster's model still floors at 0: an astern command it cannot follow is not a fault */
+    dp_mon_t *u = mon_fresh();
+    for (k = 0; k < 200; ++k) {
+        dp_mon_thr_in_t in = thr_in(-30e3, 0.0, 0.0, 0.0, 1);
+        assert_int_equal(dp_mon_thr_step(u, &in, 1u, NULL), 0u);
+    }
+}
+
 /* A thrust that reaches only a part of a small command stays inside the band: the monitor is not a thrust
  * regulator (a drive at 4 kN of 5 kN is not a failure). */
 static void test_small_errors_inside_band(void **state)
@@ -575,6 +624,7 @@ int main(void)
         cmocka_unit_test(test_healthy_drive_never_trips),
         cmocka_unit_test(test_silent_thrust_failure_trips_fast),
         cmocka_unit_test(test_small_errors_inside_band),
+        cmocka_unit_test(test_reverse_thrust_followed_and_failure_trips),
         cmocka_unit_test(test_stuck_azimuth_trips),
         cmocka_unit_test(test_implausible_and_untracked),
         cmocka_unit_test(test_nav_gate_and_reckoning),

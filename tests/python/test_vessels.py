@@ -142,3 +142,64 @@ def test_gen_config_compiles_the_vessel_file(tmp_path: Path) -> None:
                     *srcs, "-lm"], check=True)
     got = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
     assert got == ["6", "0"]
+
+
+# ---- the codec: the thruster protocol's DBC scaled for the vessel (holdfast_sil.dbc, tools/codegen/gen_dbc.py) ----
+
+def test_gen_dbc_of_the_paper_ship_is_the_shipped_dbc(tmp_path: Path) -> None:
+    out = tmp_path / "paper.dbc"
+    subprocess.run([sys.executable, str(REPO / "tools" / "codegen" / "gen_dbc.py"),
+                    str(REPO / "config" / "holdfast.toml"), str(out)], check=True, capture_output=True)
+    assert out.read_bytes() == (REPO / "firmware" / "node" / "holdfast.dbc").read_bytes()
+
+
+def test_supply_vessel_dbc_carries_each_thrusters_range() -> None:
+    """cantools (strict) loads the vessel's DBC; each thrust signal carries 1.5 x the thruster's reach (MON-4)."""
+    import cantools
+
+    from holdfast_sil import dbc
+    cfg = cfgmod.load(SUPPLY)
+    factors = dbc.thrust_factors(cfg)
+    assert factors == [10.0, 10.0, 10.0, 10.0, 40.0, 40.0, 5.0, 5.0]
+    db = cantools.database.load_file(str(dbc.dbc_path(factors)), strict=True)
+    for k, t in enumerate(cfg["alloc"]["thr"]):
+        reach = max(t["f_max_N"], -t["f_min_N"])
+        for msg, sig in ((f"THR{k + 1}_CMD", "THRUST_SP"), (f"THR{k + 1}_FB", "THRUST")):
+            s = db.get_message_by_name(msg).get_signal_by_name(sig)
+            assert s.scale == factors[k] and s.maximum >= 1.5 * reach and s.minimum <= -1.5 * reach
+    # the frames round-trip a main propeller's full ahead thrust, which the shipped DBC cannot carry
+    m = db.get_message_by_name("THR5_CMD")
+    raw = m.encode({"CRC": 0, "COUNTER": 1, "ENABLE": 1, "THRUST_SP": 799000.0, "AZIMUTH_SP": 0.0})
+    assert m.decode(raw)["THRUST_SP"] == 799000.0
+
+
+def test_node_with_the_paper_codec_refuses_the_supply_vessel() -> None:
+    """dp_node_init checks the thrusters against its compiled codec: DP_ERR_RANGE, not a silently clipped thrust."""
+    from holdfast_sil.transport.node import load_node
+    mod = load_node("double")  # the shipped DBC's codec
+    ffi, lib = mod.ffi, mod.lib
+    cfg = ffi.new("dp_node_cfg_t *")
+    lib.dp_node_default_cfg(cfg)
+    node = ffi.new("dp_node_t *")
+    assert lib.dp_node_init(node, cfg, 1_000_000) == lib.DP_OK
+    cfgmod.fill_cffi(cfg.ctrl, cfgmod.load(SUPPLY))
+    assert lib.dp_node_init(node, cfg, 1_000_000) == lib.DP_ERR_RANGE
+    # a parameter write that would leave the codec's range is refused the same way, and changes nothing
+    lib.dp_node_default_cfg(cfg)
+    assert lib.dp_node_init(node, cfg, 1_000_000) == lib.DP_OK
+    assert lib.dp_node_param_set(node, b"THR1_FMAX", 120e3) == lib.DP_ERR_RANGE
+    assert node.cfg.ctrl.alloc.thr[0].f_max_N == 65e3
+
+
+def test_supply_vessel_over_the_wire() -> None:
+    """The node (cffi, built with the vessel's DBC) and the SIL's thruster drives (cantools on the same DBC) over a
+    python-can virtual bus, MAVLink nav: the manoeuvre of Case 2 needs a main propeller beyond the shipped DBC's
+    163.8 kN, and the vessel still settles as in process."""
+    from holdfast_sil import sim
+    scn = load_scenario("supply76-case2", {"duration_s": 200.0})
+    ref = sim.run(scn)
+    r = sim.run(scn, transport="virtual")
+    assert np.max(np.abs(r.f_act[:, 4])) > 200e3
+    assert all(r.counters[f"node_thr{i}_available"] == 1 for i in range(6))
+    e, e_ref = r.error()[-1], ref.error()[-1]
+    assert math.hypot(e[0], e[1]) < 0.2 and math.hypot(e_ref[0], e_ref[1]) < 0.2

@@ -19,6 +19,7 @@ from typing import Any
 
 import can
 
+from .. import dbc as dbcmod
 from ..link import ControllerLink, LinkError, load_core
 from .can_bus import open_bus
 from .faults import WirePlan
@@ -29,6 +30,8 @@ from .world import World, run_node_params
 REPO = Path(__file__).resolve().parents[3]
 BUILD = Path(os.environ.get("HOLDFAST_BUILD", REPO / "build"))
 HOLDFASTD = BUILD / "linux" / "holdfastd"
+#: the vessel file holdfastd was built from (mk/linux.mk copies it beside the binary; docs/vessels.md)
+HOLDFASTD_CONFIG = HOLDFASTD.parent / "holdfastd.toml"
 
 
 class DaemonLink(ControllerLink):
@@ -53,7 +56,8 @@ class DaemonLink(ControllerLink):
         if check_config:  # D-TRN-5
             differ = config_differences(ctrl_cfg)
             if differ:
-                raise LinkError("the node process runs its built-in configuration (config/holdfast.toml), but this "
+                raise LinkError("the node process runs its built-in configuration (the vessel file it was built "
+                                "from, config/holdfast.toml unless built with VESSEL=...), but this "
                                 "run's controller configuration differs in " + ", ".join(differ[:8]) +
                                 ("..." if len(differ) > 8 else "") + ": pass them as node_params (parameters) "
                                 "or check_config=False")
@@ -102,7 +106,8 @@ class DaemonLink(ControllerLink):
             fmax = list(f_max_N) if f_max_N is not None else [float(t["f_max_N"]) for t in ctrl_cfg["alloc"]["thr"]]
             fmin = [float(t["f_min_N"]) for t in ctrl_cfg["alloc"]["thr"]]  # < 0: reverse thrust (D-ALLOC-10)
             self.world = World(self.bus, n_thr, fmax, self.mav, self.mav, plan, datum, cmd_timeout_s, engage,
-                               f_min_N=fmin)
+                               f_min_N=fmin,
+                           dbc_file=dbcmod.dbc_path(dbcmod.thrust_factors(ctrl_cfg)))
             self._wait_started(start_timeout_s)
         except Exception:
             self.close()
@@ -263,10 +268,13 @@ class DaemonLink(ControllerLink):
 
 
 
-def config_differences(ctrl_cfg: dict[str, Any]) -> list[str]:
-    """Paths where ctrl_cfg differs from the built-in configuration (config/holdfast.toml)."""
+def config_differences(ctrl_cfg: dict[str, Any], built_from: Path | None = None) -> list[str]:
+    """Paths where ctrl_cfg differs from a built-in configuration: the vessel file ``built_from``, by default the
+    one holdfastd was built from (HOLDFASTD_CONFIG), else config/holdfast.toml."""
     from .. import config as cfgmod
-    ref = dict(cfgmod.flatten(cfgmod.load()))
+    if built_from is None:
+        built_from = HOLDFASTD_CONFIG if HOLDFASTD_CONFIG.exists() else cfgmod.DEFAULT_CONFIG
+    ref = dict(cfgmod.flatten(cfgmod.load(built_from)))
     out = []
     for path, value in cfgmod.flatten(ctrl_cfg):
         r = ref.get(path)

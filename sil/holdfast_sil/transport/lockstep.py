@@ -28,6 +28,7 @@ from typing import Any
 
 import can
 
+from .. import dbc as dbcmod
 from ..link import ControllerLink, LinkError, load_core
 from .can_bus import drain, open_bus
 from .faults import WirePlan
@@ -105,7 +106,8 @@ class WireLink(ControllerLink):
         fmax = list(f_max_N) if f_max_N is not None else [float(t["f_max_N"]) for t in ctrl_cfg["alloc"]["thr"]]
         fmin = [float(t["f_min_N"]) for t in ctrl_cfg["alloc"]["thr"]]  # < 0: reverse thrust (D-ALLOC-10)
         self.world = World(self.world_bus, n_thr, fmax, op_world, nav_world, plan, datum, cmd_timeout_s, engage,
-                           f_min_N=fmin, nav_sources=nav_sources, ref_bias=ref_bias)
+                           f_min_N=fmin, nav_sources=nav_sources, ref_bias=ref_bias,
+                           dbc_file=dbcmod.dbc_path(dbcmod.thrust_factors(ctrl_cfg)))
         self.ffi = self.core.ffi
         self.last_in = self.ffi.new("dp_ctrl_in_t *")
         self.last_out = self.ffi.new("dp_ctrl_out_t *")

@@ -13,6 +13,7 @@ from types import ModuleType
 from typing import Any
 
 from .. import config as cfgmod
+from .. import dbc as dbcmod
 from ..link import status_name
 from .mavlink import DEFAULT_DATUM, datum_e7
 
@@ -32,11 +33,23 @@ class NodeUnavailable(RuntimeError):
     """The cffi node module is not built (``make pybind``) or lacks the node API."""
 
 
-def load_node(variant: str = "double") -> ModuleType:
+def load_node(variant: str = "double", factors: list[float] | None = None) -> ModuleType:
     """The first cffi module of the variant that exports dp_node_init. ``HOLDFAST_NODE_MODULE_D`` /
-    ``HOLDFAST_NODE_MODULE_F`` name another module to try first (e.g. a sanitizer build of the node)."""
+    ``HOLDFAST_NODE_MODULE_F`` name another module to try first (e.g. a sanitizer build of the node).
+    factors: the thrust scaling a vessel's thrusters need (holdfast_sil.dbc); other than the shipped DBC's, the
+    node built with that vessel's DBC (``_ffi_build --vessels``, part of ``make pybind``)."""
     if variant not in NODE_MODULES:
         raise NodeUnavailable(f"variant {variant!r}: expected one of {', '.join(NODE_MODULES)}")
+    if factors is not None and not dbcmod.is_default(factors):
+        name = f"{NODE_MODULES[variant][0]}_{dbcmod.signature(factors)}"
+        try:
+            mod = importlib.import_module(name)
+        except ImportError as exc:
+            raise NodeUnavailable(
+                f"this vessel's thrusters need the CAN thrust scaling {', '.join(f'{f:g}' for f in factors)} N per "
+                f"bit (its own DBC, docs/vessels.md); the node built with it, {name}, is not available ({exc}): "
+                "`make pybind` builds it (double) for every vessel file in config/vessels/") from exc
+        return mod
     errors = []
     override = os.environ.get("HOLDFAST_NODE_MODULE_" + ("D" if variant == "double" else "F"))
     for name in ((override,) if override else ()) + NODE_MODULES[variant]:
@@ -56,7 +69,8 @@ class NodeCore:
 
     def __init__(self, ctrl_cfg: dict[str, Any] | None, t0_us: int, variant: str = "double",
                  datum: tuple[float, float] | None = DEFAULT_DATUM, params: dict[str, float] | None = None) -> None:
-        self.mod = load_node(variant)
+        self.factors = dbcmod.thrust_factors(ctrl_cfg) if ctrl_cfg is not None else None
+        self.mod = load_node(variant, self.factors)
         self.ffi, self.lib = self.mod.ffi, self.mod.lib
         ffi, lib = self.ffi, self.lib
         self.cfg = ffi.new("dp_node_cfg_t *")

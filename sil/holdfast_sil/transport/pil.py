@@ -89,7 +89,7 @@ def board_params(ctrl_cfg: dict[str, Any]) -> dict[str, float]:
     bad = []
     from .. import config as cfgmod
     flat = dict(cfgmod.flatten(ctrl_cfg))
-    for path in config_differences(ctrl_cfg):
+    for path in config_differences(ctrl_cfg, cfgmod.DEFAULT_CONFIG):
         name = PARAM_OF_PATH.get(path)
         if name is None:
             bad.append(path)

@@ -185,7 +185,11 @@ class ThrusterDrive:
         if self.silent:
             return None
         f_rep = f_N if self.fb_thrust_override is None else self.fb_thrust_override
-        f = min(max(f_rep, -163840.0 if self.f_min_N < 0.0 else 0.0), 163835.0)
+        # the signal's own scaling and range (the DBC of the vessel: holdfast_sil.dbc; 5 N, +-163,835 N shipped)
+        sig = db.get_message_by_name(f"THR{self.index + 1}_FB").get_signal_by_name("THRUST")
+        step = float(sig.scale)
+        lo, hi = float(sig.minimum or 0.0), float(sig.maximum or 0.0)  # the DBC declares both (strict load)
+        f = min(max(f_rep, lo if self.f_min_N < 0.0 else 0.0), hi)
         a = wrap_pi(alpha_rad)
         a = min(max(a, -3.1416), 3.1416)
         # fixed-pitch propeller: T = K n^2, so n = n_max sqrt(T / T_max)
@@ -194,7 +198,7 @@ class ThrusterDrive:
             "COUNTER": self.fb_counter, "READY": 0 if (self.fault or self.local) else 1,
             "FAULT": int(self.fault), "LOCAL_CTRL": int(self.local),
             "RUNNING": int(self.enable and not self.timed_out and f != 0.0 and not self.fault),
-            "THRUST": round(f / 5.0) * 5.0, "AZIMUTH": round(a, 4), "RPM": round(min(rpm, 3276.7), 1)})
+            "THRUST": round(f / step) * step, "AZIMUTH": round(a, 4), "RPM": round(min(rpm, 3276.7), 1)})
         self.fb_counter = (self.fb_counter + 1) % 16
         self.counters.fb_sent += 1
         return frame

@@ -9,6 +9,7 @@ import math
 import random
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import can
@@ -18,7 +19,7 @@ from pymavlink.dialects.v20 import common as mav2  # type: ignore[import-untyped
 from .faults import FrameImpairment, WirePlan
 from .gcs import GCS_MODE_HOLD, MODE_AUTO, OPERATOR_SYSID, GroundStation
 from .mavlink import ByteLink, NavSensor
-from .thruster_drive import DriveBus
+from .thruster_drive import DriveBus, load_dbc
 
 #: MAVLink component ids of the nav references: A (MAV_COMP_ID_GPS) and B (MAV_COMP_ID_GPS2)
 NAV_COMPIDS = (220, 221)
@@ -85,13 +86,14 @@ class World:
     def __init__(self, bus: can.BusABC, n_thr: int, f_max_N: Sequence[float], op_link: ByteLink,
                  nav_link: ByteLink, plan: WirePlan | None, datum: tuple[float, float], cmd_timeout_s: float,
                  engage: bool, f_min_N: Sequence[float] | None = None, nav_sources: int = 1,
-                 ref_bias: RefBias | None = None) -> None:
+                 ref_bias: RefBias | None = None, dbc_file: Path | None = None) -> None:
         if nav_sources not in (1, 2):
             raise ValueError(f"nav_sources = {nav_sources!r}: expected 1 or 2")
         self.plan = plan or WirePlan()
         self.impairment = FrameImpairment(seed=self.plan.seed)
+        # dbc_file: the vessel's DBC (holdfast_sil.dbc: its thrust scaling); None: the shipped one
         self.drives = DriveBus(bus, n_thr, f_max_N=f_max_N, f_min_N=f_min_N, cmd_timeout_s=cmd_timeout_s,
-                               faults=self.impairment)
+                               faults=self.impairment, db=load_dbc(dbc_file) if dbc_file is not None else None)
         self.nav = NavSensor(datum=datum, compid=NAV_COMPIDS[0])
         self.navs = [self.nav] + [NavSensor(datum=datum, compid=c) for c in NAV_COMPIDS[1:nav_sources]]
         if self.plan.faults and any(f.source >= nav_sources for f in self.plan.faults):
