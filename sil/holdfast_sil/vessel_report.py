@@ -26,7 +26,7 @@ from .sim import Result
 DP2_POS_M = 2.0
 DP2_HDG_DEG = 3.0
 #: a vessel's report scenarios (base names); a base may already hold a fault: only its intact form is used here
-BASES = {"supply76": ["supply76-case2", "supply76-beam"]}
+BASES = {"supply76": ["supply76-case2", "supply76-beam", "supply76-beam-headed"]}
 
 
 @dataclass

@@ -387,6 +387,9 @@ def main() -> int:
                     help="the whole node's per-tick figures with traffic, from `make pil` (included when present)")
     ap.add_argument("--alloc-variants", action="store_true",
                     help="also replay the biased and reversible-thruster scenarios (not in the budgeted set)")
+    ap.add_argument("--scenario", action="append", default=[], metavar="NAME",
+                    help="also replay this scenario, e.g. another vessel's (supply76-case2: its vessel file's "
+                         "configuration travels in the replay records); repeatable; not in the budgeted set")
     a = ap.parse_args()
     a.targets = a.targets.split(",")
     budget = tomllib.loads(a.budget.read_text())
@@ -398,7 +401,7 @@ def main() -> int:
     print(f"wcet: replaying on {', '.join(a.targets)} (QEMU -icount shift={a.shift})")
     # the paper's scenarios; with --alloc-variants also holdfast's allocator variants (thrust bias, reversible
     # thrusters: D-ALLOC-9, -10), whose free QP sets are larger (docs/allocation.md section 12)
-    for name in (*scenario.PAPER_SCENARIOS, *(ALLOC_VARIANTS if a.alloc_variants else ())):
+    for name in (*scenario.PAPER_SCENARIOS, *(ALLOC_VARIANTS if a.alloc_variants else ()), *a.scenario):
         c.replay_case(inputs.scenario_case(name, dur, probe_every=25))
     cfg = inputs.default_ctrl_cfg()
     for case in (inputs.case_large_errors(cfg), inputs.case_reversal(cfg), inputs.case_thruster_failure(cfg),
