@@ -11,8 +11,32 @@
 
 static dp_node_t g_fz_node;
 
+/* The node right after dp_node_init, per (sign, nav2_compid) kind: every input starts from a copy of it. The node
+ * has static memory only, so a byte copy of the initialised g_fz_node back into g_fz_node is that node exactly
+ * (any internal reference points into g_fz_node itself) at a fraction of dp_node_init's cost (the controller's
+ * initialisation: model inverse, allocator set-up, parameter defaults). */
+#define FZ_KINDS 8
+static dp_node_t g_fz_pristine[FZ_KINDS];
+static uint8_t g_fz_have[FZ_KINDS];
+
+static void fz_init_nav_fresh(uint8_t sign, uint8_t nav2_compid);
+
 /* nav2_compid: 0, or the component of a second nav source (dp_node_navsel.h) */
 static void fz_init_nav(uint8_t sign, uint8_t nav2_compid)
+{
+    const unsigned kind = (unsigned)(sign & 3u) | (nav2_compid ? 4u : 0u);
+    static uint8_t nav2_of[FZ_KINDS];
+    if (g_fz_have[kind] && nav2_of[kind] == nav2_compid) {
+        memcpy(&g_fz_node, &g_fz_pristine[kind], sizeof(g_fz_node));
+        return;
+    }
+    fz_init_nav_fresh(sign, nav2_compid);
+    memcpy(&g_fz_pristine[kind], &g_fz_node, sizeof(g_fz_node));
+    g_fz_have[kind] = 1u;
+    nav2_of[kind] = nav2_compid;
+}
+
+static void fz_init_nav_fresh(uint8_t sign, uint8_t nav2_compid)
 {
     dp_node_cfg_t cfg;
     dp_node_default_cfg(&cfg);
