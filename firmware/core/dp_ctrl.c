@@ -542,6 +542,12 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
     }
     dp_vcopy(lin.K_chi, self->ads.cfg.K_chi);
     dp_vcopy(lin.tau_T, tau_T);
+    /* the estimator's bias, for the PID's feed-forward (D-LAW-5); none without the estimator */
+    if (wave_filter(self)) {
+        dp_vcopy(lin.b_hat, nav.b_hat);
+    } else {
+        dp_vzero(lin.b_hat);
+    }
     lin.dt_s = self->dt_s;
     dp_law_compute(&self->law, &lin, &sig);
 
@@ -569,6 +575,7 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
         }
         if (info.saturated != 0u) {
             out->flags |= DP_CTRL_FLAG_SATURATED;
+            sig.int_hold = 1; /* PID anti-windup: z is held while the allocator saturates (D-LAW-5) */
         }
     } else {
         dp_vcopy(out->tau_alloc, sig.tau_c);
@@ -577,7 +584,7 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
         out->flags |= DP_CTRL_FLAG_TAU_CLAMP;
     }
 
-    /* 6. state updates: observer (eqs. 7, 16), ADS (eq. 29), law integrals (eqs. 32, 47) */
+    /* 6. state updates: observer (eqs. 7, 16), ADS (eq. 29), law integrals (eqs. 32, 47; PID z) */
     DP_PHASE_MARK(DP_PHASE_UPDATE);
     {
         /* a module that refuses its update (non-finite internal signal) holds its state: flag and count it */

@@ -1,7 +1,9 @@
 /**
  * @file dp_law.c
  * @brief Control laws of Zhang et al., JMSE 2022, 10, 1034: the backstepping finite-time TSM law (eqs. 25-34,
- *        FTC), its simplified form without the ADS (eq. 46, SFTC) and the NITSM comparison baseline (eq. 47).
+ *        FTC), its simplified form without the ADS (eq. 46, SFTC) and the NITSM comparison baseline (eq. 47);
+ *        beside them, not the paper's, the nonlinear DP PID with bias feed-forward of Fossen, Handbook of Marine
+ *        Craft Hydrodynamics and Motion Control (2011), section 12.2.6 (PID, D-LAW-5): the at-sea law.
  *
  * dp_law_compute evaluates the law at one sample from the current states (pure); dp_law_update then advances
  * the states with forward Euler: the integral of eq. (32), the DIFF phi_dot filter, and the NITSM tau_s and
@@ -29,6 +31,8 @@
 #define DP_LAW_TAU_MAX DP_R(1.0e12)
 /** Largest accepted int_max (integral states of eqs. 32, 47). */
 #define DP_LAW_INT_MAX DP_R(1.0e12)
+/** Largest accepted PID gain (Kp, Ki, Kd): with |e|, |z|, |nu| in range the products stay inside float range. */
+#define DP_LAW_GAIN_MAX DP_R(1.0e12)
 
 static int vec_pos(const dp_vec3_t v, dp_real_t hi)
 {
@@ -51,13 +55,15 @@ static int cfg_finite(const dp_law_cfg_t *c)
            dp_all_finite(c->theta_delta, DP_DOF) && dp_all_finite(c->nitsm_k1, DP_DOF) &&
            dp_all_finite(c->nitsm_k2, DP_DOF) && dp_all_finite(c->nitsm_k3, DP_DOF) &&
            dp_all_finite(c->nitsm_k4, DP_DOF) && dp_all_finite(c->tau_max, DP_DOF) &&
-           dp_all_finite(c->int_max, DP_DOF);
+           dp_all_finite(c->int_max, DP_DOF) && dp_all_finite(c->pid_Kp, DP_DOF) &&
+           dp_all_finite(c->pid_Ki, DP_DOF) && dp_all_finite(c->pid_Kd, DP_DOF) && dp_isfinite(c->pid_ff);
 }
 
 /*
  * Validation order: NULL -> INVAL; any non-finite real -> NANINF; then every range of dp_law.h -> INVAL.
  * Mode-specific fields are range-checked when their mode uses them (phidot_delta: REGULARISED; phidot_tau_s:
- * DIFF; theta_delta: REGULARISED; nitsm_*: kind NITSM) and only required finite otherwise. Pure.
+ * DIFF; theta_delta: REGULARISED; nitsm_*: kind NITSM; pid_*: kind PID) and only required finite otherwise. The
+ * paper's fields are range-checked for every kind (a PID configuration keeps valid paper gains). Pure.
  */
 dp_status_t dp_law_check_cfg(const dp_law_cfg_t *cfg)
 {
@@ -70,7 +76,7 @@ dp_status_t dp_law_check_cfg(const dp_law_cfg_t *cfg)
     if (!cfg_finite(cfg)) {
         return DP_ERR_NANINF;
     }
-    if (cfg->kind != DP_LAW_FTC && cfg->kind != DP_LAW_SFTC && cfg->kind != DP_LAW_NITSM) {
+    if (cfg->kind != DP_LAW_FTC && cfg->kind != DP_LAW_SFTC && cfg->kind != DP_LAW_NITSM && cfg->kind != DP_LAW_PID) {
         return DP_ERR_INVAL;
     }
     if (cfg->phidot_mode != DP_PHIDOT_PRINTED && cfg->phidot_mode != DP_PHIDOT_REGULARISED &&
@@ -103,6 +109,11 @@ dp_status_t dp_law_check_cfg(const dp_law_cfg_t *cfg)
     if (cfg->kind == DP_LAW_NITSM &&
         (!dp_vin(cfg->nitsm_k1, DP_R(0.0), hundred) || !dp_vin(cfg->nitsm_k2, DP_R(0.0), hundred) ||
          !dp_vin(cfg->nitsm_k3, DP_R(0.0), hundred) || !vec_pos(cfg->nitsm_k4, hundred))) {
+        return DP_ERR_INVAL;
+    }
+    if (cfg->kind == DP_LAW_PID &&
+        (!dp_vin(cfg->pid_Kp, DP_R(0.0), DP_LAW_GAIN_MAX) || !dp_vin(cfg->pid_Ki, DP_R(0.0), DP_LAW_GAIN_MAX) ||
+         !dp_vin(cfg->pid_Kd, DP_R(0.0), DP_LAW_GAIN_MAX) || !(cfg->pid_ff >= DP_R(0.0)) || !(cfg->pid_ff <= one))) {
         return DP_ERR_INVAL;
     }
     return DP_OK;
@@ -159,6 +170,7 @@ dp_status_t dp_law_retune(dp_law_t *self, const dp_law_cfg_t *cfg)
     law_clamp3(self->int_sgn, cfg->int_max);
     law_clamp3(self->nitsm_int, cfg->int_max);
     law_clamp3(self->tau_s, cfg->tau_max);
+    law_clamp3(self->pid_z, cfg->int_max);
     return DP_OK;
 }
 
@@ -173,6 +185,7 @@ void dp_law_reset(dp_law_t *self)
     self->have_prev = 0;
     dp_vzero(self->tau_s);
     dp_vzero(self->nitsm_int);
+    dp_vzero(self->pid_z);
 }
 
 /* w = -K1 e_eta - eps1 sgn^r1(e_eta) + eta_d_dot (the bracket of eq. 27). 3 pow. */
@@ -318,6 +331,49 @@ static dp_real_t law_clamp(dp_real_t x, dp_real_t m, int *flag)
 }
 
 /*
+ * The DP PID (kind PID, D-LAW-5; Fossen 2011, section 12.2.6), with the bias feed-forward:
+ *   e = eta - eta_d (e_psi wrapped),  e_v = nu - R^T(psi) eta_d_dot  (= nu for station keeping)
+ *   tau_c = -R^T(psi) (Kp e + Ki z) - Kd e_v - g_ff R^T(psi) b_hat,  clamped to +-tau_max
+ * c, s: cos, sin of psi; sig->e_eta already holds e. Signals of the paper's law that PID has no use for are 0;
+ * s_v carries z, phi the desired body velocity R^T eta_d_dot, tau0 the feedback and tau1 the feed-forward.
+ * Cost: about 40 multiply-adds. Pure.
+ */
+static void law_pid(const dp_law_t *self, const dp_law_in_t *in, dp_real_t c, dp_real_t s, dp_law_signals_t *sig)
+{
+    const dp_law_cfg_t *cfg = &self->cfg;
+    dp_vec3_t p;
+    int tau_clamped = 0;
+    int i;
+
+    /* phi = R^T(psi) eta_d_dot,  e_v = nu - phi */
+    law_phi(c, s, in->eta_d_dot, sig->phi);
+    dp_vsub(sig->e_v, in->nu, sig->phi);
+    dp_vcopy(sig->e_v_tilde, sig->e_v);
+    dp_vzero(sig->phi_dot);
+    dp_vzero(sig->theta);
+    dp_vzero(sig->e_v_dot);
+    dp_vcopy(sig->s_v, self->pid_z);
+    for (i = 0; i < DP_DOF; ++i) {
+        /* p = Kp e + Ki z   (earth frame) */
+        p[i] = cfg->pid_Kp[i] * sig->e_eta[i] + cfg->pid_Ki[i] * self->pid_z[i];
+    }
+    /* tau0 = -R^T(psi) p - Kd e_v */
+    law_phi(c, s, p, sig->tau0);
+    /* tau1 = -g_ff R^T(psi) b_hat   (dp_nav: M nu_dot = -D nu + R^T b + tau, so -R^T b_hat cancels the bias) */
+    law_phi(c, s, in->b_hat, sig->tau1);
+    for (i = 0; i < DP_DOF; ++i) {
+        sig->tau0[i] = -sig->tau0[i] - cfg->pid_Kd[i] * sig->e_v[i];
+        sig->tau1[i] = -cfg->pid_ff * sig->tau1[i];
+        /* tau_c = tau0 + tau1, safety clamp |tau_c_i| <= tau_max_i */
+        sig->tau_c[i] = law_clamp(sig->tau0[i] + sig->tau1[i], cfg->tau_max[i], &tau_clamped);
+    }
+    sig->tau_clamped = tau_clamped;
+    sig->theta_reg = 0;
+    sig->phidot_reg = 0;
+    sig->int_hold = 0;
+}
+
+/*
  * One evaluation of the configured law; see dp_law.h for the equations. Pure (self is const).
  * Cost: at most 12 pow (FTC/SFTC; NITSM 6), one sin/cos pair, 3 atan (FTC/SFTC), at most 9 divisions (Theta,
  * DIFF), four 3x3 mat-vec. Never writes Inf or NaN for finite inputs (guards above).
@@ -349,6 +405,10 @@ void dp_law_compute(const dp_law_t *self, const dp_law_in_t *in, dp_law_signals_
     sig->e_eta[0] = eta[0] - eta_d[0];
     sig->e_eta[1] = eta[1] - eta_d[1];
     sig->e_eta[2] = dp_wrap_pi(eta[2] - eta_d[2]);
+    if (cfg->kind == DP_LAW_PID) {
+        law_pid(self, in, c, s, sig);
+        return;
+    }
 
     /* phi = J^T(psi) w,  w = -K1 e_eta - eps1 sgn^r1(e_eta) + eta_d_dot                      (eq. 27) */
     law_w(cfg, sig->e_eta, eta_d_dot, w);
@@ -444,6 +504,7 @@ void dp_law_compute(const dp_law_t *self, const dp_law_in_t *in, dp_law_signals_
     }
     sig->tau_clamped = tau_clamped;
     sig->phidot_reg = phidot_reg;
+    sig->int_hold = 0;
 }
 
 /* Forward-Euler integral state with clamp: x += dt f, |x| <= m. Returns 1 if the clamp acted. */
@@ -459,8 +520,10 @@ static int law_integrate(dp_real_t *x, dp_real_t f, dp_real_t dt_s, dp_real_t m)
  *   FTC/SFTC: I_{k+1} = I_k + dt sgn^rho(e_v_tilde)                                          (eq. 32)
  *   NITSM:    tau_s_{k+1} = tau_s_k + dt M [-+k1 sigma - k2 sgn(sigma) - k3 (e_v_dot + k4 e_v) - k4 e_v_dot]
  *             J_{k+1} = J_k + dt (e_v_dot + k4 e_v)                                            (eq. 47)
+ *   PID:      z_{k+1} = z_k + dt e_k, held (not advanced) when sig->int_hold           (D-LAW-5)
  *   DIFF:     phi_prev = phi, filter = phi_dot, have_prev = 1.
- * Clamps: integrals to +-int_max, tau_s to +-tau_max (D-NITSM-2), counted once per step in n_int_clamped.
+ * Clamps: integrals (PID z included) to +-int_max, tau_s to +-tau_max (D-NITSM-2), counted once per step in
+ * n_int_clamped.
  * Counts the sig flags. Rejected (nothing changes, n_rejected counted): NULL sig, dt_s not in (0, +inf), a
  * non-finite signal used here. Cost: 3 pow (FTC/SFTC), one 3x3 mat-vec (NITSM).
  */
@@ -479,7 +542,8 @@ dp_status_t dp_law_update(dp_law_t *self, const dp_law_signals_t *sig, dp_real_t
     }
     if (!dp_all_finite(sig->phi, DP_DOF) || !dp_all_finite(sig->phi_dot, DP_DOF) ||
         !dp_all_finite(sig->e_v, DP_DOF) || !dp_all_finite(sig->e_v_tilde, DP_DOF) ||
-        !dp_all_finite(sig->s_v, DP_DOF) || !dp_all_finite(sig->e_v_dot, DP_DOF)) {
+        !dp_all_finite(sig->s_v, DP_DOF) || !dp_all_finite(sig->e_v_dot, DP_DOF) ||
+        (self->cfg.kind == DP_LAW_PID && !dp_all_finite(sig->e_eta, DP_DOF))) {
         dp_count(&self->n_rejected);
         return DP_ERR_NANINF;
     }
@@ -499,6 +563,13 @@ dp_status_t dp_law_update(dp_law_t *self, const dp_law_signals_t *sig, dp_real_t
         dp_mat3_mul_vec(Mg, self->model->M, g);
         for (i = 0; i < DP_DOF; ++i) {
             clamped |= law_integrate(&self->tau_s[i], Mg[i], dt_s, cfg->tau_max[i]);
+        }
+    } else if (cfg->kind == DP_LAW_PID) {
+        if (!sig->int_hold) {
+            for (i = 0; i < DP_DOF; ++i) {
+                /* z = int_0^t e dt, |z_i| <= int_max_i   (anti-windup: clamped, and held while saturated) */
+                clamped |= law_integrate(&self->pid_z[i], sig->e_eta[i], dt_s, cfg->int_max[i]);
+            }
         }
     } else {
         for (i = 0; i < DP_DOF; ++i) {

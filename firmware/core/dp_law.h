@@ -19,11 +19,20 @@
  *   M^-1 tau_s_dot = -k1 sigma - k2 sgn(sigma) - k3 (e_v_dot + k4 e_v) - k4 e_v_dot   (k1 sign: see D-NITSM-1)
  *   sigma = e_v_dot + k4 e_v + k3 int_0^t (e_v_dot + k4 e_v) + s_do
  *
+ * DP_LAW_PID is not the paper's: the nonlinear DP PID of Fossen (Handbook of Marine Craft Hydrodynamics and Motion
+ * Control, 2011, section 12.2.6) with feed-forward of the navigation estimator's bias, the at-sea law on eta_hat,
+ * nu_hat (docs/nav.md "An at-sea law: the DP PID", D-LAW-5):
+ *   e = eta - eta_d   (e_psi wrapped to [-pi, pi)),    z = int_0^t e dt  (|z_i| <= int_max_i, held while the
+ *                                                                         allocator saturates)
+ *   tau_c = -R^T(psi) (Kp e + Ki z) - Kd nu - g_ff R^T(psi) b_hat      (Kp, Ki, Kd diagonal, g_ff in [0, 1])
+ * b_hat is dp_nav's earth-fixed bias (M nu_dot = -D nu + R^T b + tau): -R^T b_hat cancels it.
+ *
  * Two printed terms need care, each selectable (docs/deviations.md):
  *  - phi_dot contains d/dt sgn^r1(e_eta) = r1 |e_eta|^(r1-1) e_eta_dot, unbounded as e_eta -> 0 (D-LAW-1);
  *  - Theta divides by s_v (D-LAW-2).
  *
  * Cost: constant; dp_law_compute at most 12 pow, one sin/cos pair, 3 atan; dp_law_update 3 pow more (FTC/SFTC).
+ * PID: one sin/cos pair, one dp_wrap_pi, about 40 multiply-adds; no pow, no division.
  */
 #ifndef DP_LAW_H
 #define DP_LAW_H
@@ -35,7 +44,8 @@
 typedef enum {
     DP_LAW_FTC = 0,  /**< eq. (34): finite-time law with ADS term (chi supplied by dp_ads) */
     DP_LAW_SFTC = 1, /**< eq. (46): simplified law, chi forced to 0 */
-    DP_LAW_NITSM = 2 /**< eq. (47): nonsingular integral TSM baseline of ref. [10] */
+    DP_LAW_NITSM = 2, /**< eq. (47): nonsingular integral TSM baseline of ref. [10] */
+    DP_LAW_PID = 3    /**< not the paper's: nonlinear DP PID with bias feed-forward (Fossen 2011, 12.2; D-LAW-5) */
 } dp_law_kind_t;
 
 /** Treatment of phi_dot (time derivative of the virtual law, eq. 27). */
@@ -81,7 +91,11 @@ typedef struct {
     dp_vec3_t nitsm_k1, nitsm_k2, nitsm_k3, nitsm_k4; /**< eq. 47 gains, each in [0, 100] (k4 > 0) */
     dp_nitsm_sign_t nitsm_sign;
     dp_vec3_t tau_max;  /**< safety clamp |tau_c_i| <= tau_max_i, N, N, N m; each in (0, 1e12] */
-    dp_vec3_t int_max;  /**< clamp on the integral states (eq. 32 / 47), each in (0, 1e12] */
+    dp_vec3_t int_max;  /**< clamp on the integral states (eq. 32 / 47; PID: z, m s, m s, rad s), each in (0, 1e12] */
+    dp_vec3_t pid_Kp;   /**< PID proportional gain, N/m, N/m, N m/rad, each in [0, 1e12] (kind PID) */
+    dp_vec3_t pid_Ki;   /**< PID integral gain, N/(m s), N/(m s), N m/(rad s), each in [0, 1e12] (kind PID) */
+    dp_vec3_t pid_Kd;   /**< PID derivative gain on nu, N s/m, N s/m, N m s/rad, each in [0, 1e12] (kind PID) */
+    dp_real_t pid_ff;   /**< PID bias feed-forward gain g_ff, [0, 1] (kind PID; 0: none, 1: all of b_hat) */
 } dp_law_cfg_t;
 
 /** Inputs of one evaluation of the law (dp_law_compute). */
@@ -96,6 +110,7 @@ typedef struct {
     dp_vec3_t chi;        /**< ADS state (ignored, taken as 0, for SFTC and NITSM) */
     dp_vec3_t K_chi;      /**< eq. 34 gain of K_chi atan(chi): the ADS's K_chi (FTC only), 1/s */
     dp_vec3_t tau_T;      /**< force produced over the last period (NITSM e_v_dot estimate only), N, N, N m */
+    dp_vec3_t b_hat;      /**< PID only: dp_nav's earth-fixed bias estimate, N, N, N m (0 without the estimator) */
     dp_real_t dt_s;       /**< control period (DIFF phi_dot, NITSM), s */
 } dp_law_in_t;
 
@@ -106,15 +121,17 @@ typedef struct {
     dp_vec3_t phi_dot;   /**< d/dt of eq. 27 (per phidot_mode) */
     dp_vec3_t e_v;       /**< e_v = nu - phi */
     dp_vec3_t e_v_tilde; /**< eq. 30 */
-    dp_vec3_t s_v;       /**< eq. 32 (FTC/SFTC) or sigma (NITSM) */
+    dp_vec3_t s_v;       /**< eq. 32 (FTC/SFTC), sigma (NITSM) or the integral z (PID) */
     dp_vec3_t theta;     /**< Theta of eq. 34 (per theta_mode) */
-    dp_vec3_t tau0;      /**< eq. 34 tau_0 (NITSM: tau_s) */
-    dp_vec3_t tau1;      /**< eq. 34 tau_1 (NITSM: D nu + M phi_dot - d_hat) */
+    dp_vec3_t tau0;      /**< eq. 34 tau_0 (NITSM: tau_s; PID: the feedback -R^T (Kp e + Ki z) - Kd nu) */
+    dp_vec3_t tau1;      /**< eq. 34 tau_1 (NITSM: D nu + M phi_dot - d_hat; PID: -g_ff R^T b_hat) */
     dp_vec3_t tau_c;     /**< commanded generalised force after the safety clamp, N, N, N m */
     dp_vec3_t e_v_dot;   /**< NITSM only: model estimate of e_v_dot */
     int tau_clamped;     /**< 1 if the safety clamp acted on any axis */
     int theta_reg;       /**< 1 if the Theta regularisation changed any element */
     int phidot_reg;      /**< 1 if the phi_dot floor (or the PRINTED saturation) acted on any axis */
+    int int_hold;        /**< PID anti-windup: 0 from dp_law_compute; the caller sets 1 before dp_law_update when
+                              the allocator saturated, and the integral z is then held */
 } dp_law_signals_t;
 
 /** Law state. Caller allocates. */
@@ -127,6 +144,7 @@ typedef struct {
     int have_prev;           /**< DIFF: phi_prev valid */
     dp_vec3_t tau_s;         /**< NITSM: tau_s state */
     dp_vec3_t nitsm_int;     /**< NITSM: int_0^t (e_v_dot + k4 e_v) dt */
+    dp_vec3_t pid_z;         /**< PID: z = int_0^t e dt, m s, m s, rad s */
     uint32_t n_theta_reg;    /**< steps where the Theta regularisation changed the value */
     uint32_t n_phidot_reg;   /**< steps where the phi_dot floor acted */
     uint32_t n_tau_clamped;  /**< steps where the tau_max clamp acted */
@@ -152,7 +170,7 @@ dp_status_t dp_law_init(dp_law_t *self, const dp_law_cfg_t *cfg, const dp_model_
  */
 dp_status_t dp_law_retune(dp_law_t *self, const dp_law_cfg_t *cfg);
 
-/** Zero all integral and filter states (bumpless engage). */
+/** Zero all integral and filter states (bumpless engage; PID: z = 0). */
 void dp_law_reset(dp_law_t *self);
 
 /** eq. 27: phi = J^T(psi)[-K1 e - eps1 sgn^r1(e) + eta_d_dot]. Pure. */
@@ -170,7 +188,8 @@ int dp_law_theta(const dp_law_cfg_t *cfg, const dp_vec3_t s_v, dp_vec3_t theta);
 void dp_law_compute(const dp_law_t *self, const dp_law_in_t *in, dp_law_signals_t *sig);
 
 /**
- * Advance the law's states (integral of eq. 32, DIFF filter, NITSM tau_s and integral) using sig. Counts clamps.
+ * Advance the law's states (integral of eq. 32, DIFF filter, NITSM tau_s and integral, PID z unless
+ * sig->int_hold) using sig. Counts clamps.
  * @return DP_OK; DP_ERR_INVAL (NULL, dt_s not in (0, +inf)) or DP_ERR_NANINF (a non-finite signal): the update is
  *         refused, the state unchanged and n_rejected counted.
  */

@@ -23,7 +23,7 @@ DEFAULT_CONFIG = REPO / "config" / "holdfast.toml"
 #: string-valued enum fields -> (C enum prefix, allowed names in C enum order)
 ENUMS: dict[str, tuple[str, tuple[str, ...]]] = {
     "obs.kind": ("DP_OBS_", ("NONE", "SMDO", "ADO")),
-    "law.kind": ("DP_LAW_", ("FTC", "SFTC", "NITSM")),
+    "law.kind": ("DP_LAW_", ("FTC", "SFTC", "NITSM", "PID")),
     "law.phidot_mode": ("DP_PHIDOT_", ("PRINTED", "REGULARISED", "DIFF")),
     "law.theta_mode": ("DP_THETA_", ("PRINTED", "REGULARISED", "OFF")),
     "law.nitsm_sign": ("DP_NITSM_", ("CORRECTED", "PRINTED")),

@@ -316,7 +316,7 @@ static void test_init_validation(void **state)
         stmt;                                                                                                      \
         assert_int_equal(dp_law_init(&l, &c, &m), status);                                                         \
     } while (0)
-    EXPECT(c.kind = (dp_law_kind_t)3, DP_LAW_FTC, DP_ERR_INVAL);
+    EXPECT(c.kind = (dp_law_kind_t)4, DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.phidot_mode = (dp_phidot_mode_t)3, DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.theta_mode = (dp_theta_mode_t)-1, DP_LAW_FTC, DP_ERR_INVAL);
     EXPECT(c.nitsm_sign = (dp_nitsm_sign_t)2, DP_LAW_FTC, DP_ERR_INVAL);
