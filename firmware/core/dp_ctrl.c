@@ -575,7 +575,10 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
         }
         if (info.saturated != 0u) {
             out->flags |= DP_CTRL_FLAG_SATURATED;
-            sig.int_hold = 1; /* PID anti-windup: z is held while the allocator saturates (D-LAW-5) */
+            if (self->law.cfg.kind == DP_LAW_PID) {
+                /* PID anti-windup: hold the axes whose integral would grow into the residual (D-LAW-5) */
+                sig.int_hold = dp_law_pid_hold(&sig, eta[2], info.residual);
+            }
         }
     } else {
         dp_vcopy(out->tau_alloc, sig.tau_c);

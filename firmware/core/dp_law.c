@@ -374,6 +374,30 @@ static void law_pid(const dp_law_t *self, const dp_law_in_t *in, dp_real_t c, dp
 }
 
 /*
+ * Conditional integration (D-LAW-5): r_e = R(psi) r is the residual in the earth frame of z; the integral step
+ * -Ki_i e_i dt adds to the command along r_e,i (winds up) when r_e,i e_i < 0 (Ki_i >= 0). Pure.
+ */
+int dp_law_pid_hold(const dp_law_signals_t *sig, dp_real_t psi_rad, const dp_vec3_t residual)
+{
+    const dp_real_t c = DP_COS(psi_rad);
+    const dp_real_t s = DP_SIN(psi_rad);
+    dp_vec3_t r_e;
+    int mask = 0;
+    int i;
+
+    /* r_e = R(psi) r */
+    r_e[0] = c * residual[0] - s * residual[1];
+    r_e[1] = s * residual[0] + c * residual[1];
+    r_e[2] = residual[2];
+    for (i = 0; i < DP_DOF; ++i) {
+        if (r_e[i] * sig->e_eta[i] < DP_R(0.0)) {
+            mask |= 1 << i;
+        }
+    }
+    return mask;
+}
+
+/*
  * One evaluation of the configured law; see dp_law.h for the equations. Pure (self is const).
  * Cost: at most 12 pow (FTC/SFTC; NITSM 6), one sin/cos pair, 3 atan (FTC/SFTC), at most 9 divisions (Theta,
  * DIFF), four 3x3 mat-vec. Never writes Inf or NaN for finite inputs (guards above).
@@ -520,7 +544,7 @@ static int law_integrate(dp_real_t *x, dp_real_t f, dp_real_t dt_s, dp_real_t m)
  *   FTC/SFTC: I_{k+1} = I_k + dt sgn^rho(e_v_tilde)                                          (eq. 32)
  *   NITSM:    tau_s_{k+1} = tau_s_k + dt M [-+k1 sigma - k2 sgn(sigma) - k3 (e_v_dot + k4 e_v) - k4 e_v_dot]
  *             J_{k+1} = J_k + dt (e_v_dot + k4 e_v)                                            (eq. 47)
- *   PID:      z_{k+1} = z_k + dt e_k, held (not advanced) when sig->int_hold           (D-LAW-5)
+ *   PID:      z_{k+1} = z_k + dt e_k, z_i held where bit i of sig->int_hold is set      (D-LAW-5)
  *   DIFF:     phi_prev = phi, filter = phi_dot, have_prev = 1.
  * Clamps: integrals (PID z included) to +-int_max, tau_s to +-tau_max (D-NITSM-2), counted once per step in
  * n_int_clamped.
@@ -565,9 +589,9 @@ dp_status_t dp_law_update(dp_law_t *self, const dp_law_signals_t *sig, dp_real_t
             clamped |= law_integrate(&self->tau_s[i], Mg[i], dt_s, cfg->tau_max[i]);
         }
     } else if (cfg->kind == DP_LAW_PID) {
-        if (!sig->int_hold) {
-            for (i = 0; i < DP_DOF; ++i) {
-                /* z = int_0^t e dt, |z_i| <= int_max_i   (anti-windup: clamped, and held while saturated) */
+        for (i = 0; i < DP_DOF; ++i) {
+            if ((sig->int_hold & (1 << i)) == 0) {
+                /* z = int_0^t e dt, |z_i| <= int_max_i   (anti-windup: clamped, and held by dp_law_pid_hold) */
                 clamped |= law_integrate(&self->pid_z[i], sig->e_eta[i], dt_s, cfg->int_max[i]);
             }
         }

@@ -22,8 +22,8 @@
  * DP_LAW_PID is not the paper's: the nonlinear DP PID of Fossen (Handbook of Marine Craft Hydrodynamics and Motion
  * Control, 2011, section 12.2.6) with feed-forward of the navigation estimator's bias, the at-sea law on eta_hat,
  * nu_hat (docs/nav.md "An at-sea law: the DP PID", D-LAW-5):
- *   e = eta - eta_d   (e_psi wrapped to [-pi, pi)),    z = int_0^t e dt  (|z_i| <= int_max_i, held while the
- *                                                                         allocator saturates)
+ *   e = eta - eta_d   (e_psi wrapped to [-pi, pi)),    z = int_0^t e dt  (|z_i| <= int_max_i; z_i held while
+ *                     the allocator saturates and the integral would push further into the residual: dp_law_pid_hold)
  *   tau_c = -R^T(psi) (Kp e + Ki z) - Kd nu - g_ff R^T(psi) b_hat      (Kp, Ki, Kd diagonal, g_ff in [0, 1])
  * b_hat is dp_nav's earth-fixed bias (M nu_dot = -D nu + R^T b + tau): -R^T b_hat cancels it.
  *
@@ -130,8 +130,8 @@ typedef struct {
     int tau_clamped;     /**< 1 if the safety clamp acted on any axis */
     int theta_reg;       /**< 1 if the Theta regularisation changed any element */
     int phidot_reg;      /**< 1 if the phi_dot floor (or the PRINTED saturation) acted on any axis */
-    int int_hold;        /**< PID anti-windup: 0 from dp_law_compute; the caller sets 1 before dp_law_update when
-                              the allocator saturated, and the integral z is then held */
+    int int_hold;        /**< PID anti-windup: 0 from dp_law_compute; before dp_law_update the caller may set
+                              bit i (dp_law_pid_hold) to hold z_i this step */
 } dp_law_signals_t;
 
 /** Law state. Caller allocates. */
@@ -169,6 +169,14 @@ dp_status_t dp_law_init(dp_law_t *self, const dp_law_cfg_t *cfg, const dp_model_
  *         changes on error.
  */
 dp_status_t dp_law_retune(dp_law_t *self, const dp_law_cfg_t *cfg);
+
+/**
+ * PID anti-windup by conditional integration (D-LAW-5): given the allocator's residual r = tau_c - tau_achieved
+ * (body frame) of a saturated allocation, the mask of the earth-frame axes i whose integral step -Ki_i e_i dt
+ * would grow the command further into the unmet part, (R(psi) r)_i e_i < 0: bit i set = hold z_i. Pure. Cost:
+ * one sin/cos pair, 6 multiply-adds.
+ */
+int dp_law_pid_hold(const dp_law_signals_t *sig, dp_real_t psi_rad, const dp_vec3_t residual);
 
 /** Zero all integral and filter states (bumpless engage; PID: z = 0). */
 void dp_law_reset(dp_law_t *self);
