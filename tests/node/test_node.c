@@ -475,6 +475,22 @@ static void test_params(void **state)
     /* ADS K_chi is the one K_chi of eqs. 29 and 34 */
     assert_int_equal(dp_node_param_set(n, "ADS_KCHI_Y", 0.4f), DP_OK);
     assert_float_equal(n->ctrl.ads.cfg.K_chi[1], 0.4, 1e-6);
+    /* the DP PID law kind (D-LAW-5): its kind, gains, feed-forward and integral clamp are parameters */
+    assert_int_equal(dp_node_param_set(n, "PID_KP_X", 2.0e4f), DP_OK);
+    assert_float_equal(n->ctrl.law.cfg.pid_Kp[0], 2.0e4, 1e-3);
+    assert_int_equal(dp_node_param_set(n, "PID_KD_N", 9.0e7f), DP_OK);
+    assert_float_equal(n->ctrl.law.cfg.pid_Kd[2], 9.0e7, 1.0);
+    assert_int_equal(dp_node_param_set(n, "PID_KI_Y", 300.0f), DP_OK);
+    assert_int_equal(dp_node_param_set(n, "LAW_INTMAX_X", 500.0f), DP_OK);
+    assert_true(dp_node_param_set(n, "PID_FF", 1.5f) != DP_OK); /* outside [0, 1] */
+    assert_true(dp_node_param_set(n, "PID_KI_X", -1.0f) != DP_OK);
+    assert_int_equal(dp_node_param_set(n, "PID_FF", 0.5f), DP_OK);
+    assert_int_equal(dp_node_param_set(n, "LAW_KIND", 3.0f), DP_OK); /* DP_LAW_PID */
+    assert_int_equal((int)n->ctrl.law.cfg.kind, (int)DP_LAW_PID);
+    assert_true(dp_node_param_set(n, "LAW_KIND", 4.0f) != DP_OK);
+    assert_int_equal(dp_node_param_get(n, "PID_FF", &v, NULL), DP_OK);
+    assert_float_equal(v, 0.5, 1e-6);
+    assert_int_equal(dp_node_param_set(n, "LAW_KIND", 0.0f), DP_OK); /* back to FTC for the AUTO part below */
     /* in AUTO: structural parameters refused, gains hot without resetting states */
     uint64_t t = warm_up(n, 1000u);
     assert_int_equal(dp_node_set_mode(n, DP_NODE_MODE_AUTO, t), DP_OK);
