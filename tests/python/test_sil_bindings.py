@@ -53,7 +53,7 @@ def test_bad_scenarios_are_refused():
     with pytest.raises(ScenarioError):
         load_scenario("sec41-sftc", {"config.alloc_enable": 1})  # tau_c applied needs allocation off
     with pytest.raises(ScenarioError):
-        load_scenario("case2-ftc-ado", {"config.law.kind": "PID"})
+        load_scenario("case2-ftc-ado", {"config.law.kind": "LQG"})  # not a law kind
     with pytest.raises(ScenarioError):
         load_scenario("case2-ftc-ado", {"initial.eta": [1.0, float("nan"), 0.0]})
 
