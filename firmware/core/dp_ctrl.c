@@ -542,7 +542,7 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
     }
     dp_vcopy(lin.K_chi, self->ads.cfg.K_chi);
     dp_vcopy(lin.tau_T, tau_T);
-    /* the estimator's bias, for the PID's feed-forward (D-LAW-5); none without the estimator */
+    /* the estimator's bias, for the PID's feed-forward (D-LAW-6); none without the estimator */
     if (wave_filter(self)) {
         dp_vcopy(lin.b_hat, nav.b_hat);
     } else {
@@ -576,7 +576,7 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
         if (info.saturated != 0u) {
             out->flags |= DP_CTRL_FLAG_SATURATED;
             if (self->law.cfg.kind == DP_LAW_PID) {
-                /* PID anti-windup: hold the axes whose integral would grow into the residual (D-LAW-5) */
+                /* PID anti-windup: hold the axes whose integral would grow into the residual (D-LAW-6) */
                 sig.int_hold = dp_law_pid_hold(&sig, eta[2], info.residual);
             }
         }

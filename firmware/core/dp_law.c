@@ -3,7 +3,7 @@
  * @brief Control laws of Zhang et al., JMSE 2022, 10, 1034: the backstepping finite-time TSM law (eqs. 25-34,
  *        FTC), its simplified form without the ADS (eq. 46, SFTC) and the NITSM comparison baseline (eq. 47);
  *        beside them, not the paper's, the nonlinear DP PID with bias feed-forward of Fossen, Handbook of Marine
- *        Craft Hydrodynamics and Motion Control (2011), section 12.2.6 (PID, D-LAW-5): the at-sea law.
+ *        Craft Hydrodynamics and Motion Control (2011), section 12.2.6 (PID, D-LAW-6): the at-sea law.
  *
  * dp_law_compute evaluates the law at one sample from the current states (pure); dp_law_update then advances
  * the states with forward Euler: the integral of eq. (32), the DIFF phi_dot filter, and the NITSM tau_s and
@@ -331,7 +331,7 @@ static dp_real_t law_clamp(dp_real_t x, dp_real_t m, int *flag)
 }
 
 /*
- * The DP PID (kind PID, D-LAW-5; Fossen 2011, section 12.2.6), with the bias feed-forward:
+ * The DP PID (kind PID, D-LAW-6; Fossen 2011, section 12.2.6), with the bias feed-forward:
  *   e = eta - eta_d (e_psi wrapped),  e_v = nu - R^T(psi) eta_d_dot  (= nu for station keeping)
  *   tau_c = -R^T(psi) (Kp e + Ki z) - Kd e_v - g_ff R^T(psi) b_hat,  clamped to +-tau_max
  * c, s: cos, sin of psi; sig->e_eta already holds e. Signals of the paper's law that PID has no use for are 0;
@@ -374,7 +374,7 @@ static void law_pid(const dp_law_t *self, const dp_law_in_t *in, dp_real_t c, dp
 }
 
 /*
- * Conditional integration (D-LAW-5): r_e = R(psi) r is the residual in the earth frame of z; the integral step
+ * Conditional integration (D-LAW-6): r_e = R(psi) r is the residual in the earth frame of z; the integral step
  * -Ki_i e_i dt adds to the command along r_e,i (winds up) when r_e,i e_i < 0 (Ki_i >= 0). Pure.
  */
 int dp_law_pid_hold(const dp_law_signals_t *sig, dp_real_t psi_rad, const dp_vec3_t residual)
@@ -544,7 +544,7 @@ static int law_integrate(dp_real_t *x, dp_real_t f, dp_real_t dt_s, dp_real_t m)
  *   FTC/SFTC: I_{k+1} = I_k + dt sgn^rho(e_v_tilde)                                          (eq. 32)
  *   NITSM:    tau_s_{k+1} = tau_s_k + dt M [-+k1 sigma - k2 sgn(sigma) - k3 (e_v_dot + k4 e_v) - k4 e_v_dot]
  *             J_{k+1} = J_k + dt (e_v_dot + k4 e_v)                                            (eq. 47)
- *   PID:      z_{k+1} = z_k + dt e_k, z_i held where bit i of sig->int_hold is set      (D-LAW-5)
+ *   PID:      z_{k+1} = z_k + dt e_k, z_i held where bit i of sig->int_hold is set      (D-LAW-6)
  *   DIFF:     phi_prev = phi, filter = phi_dot, have_prev = 1.
  * Clamps: integrals (PID z included) to +-int_max, tau_s to +-tau_max (D-NITSM-2), counted once per step in
  * n_int_clamped.

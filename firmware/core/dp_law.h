@@ -21,7 +21,7 @@
  *
  * DP_LAW_PID is not the paper's: the nonlinear DP PID of Fossen (Handbook of Marine Craft Hydrodynamics and Motion
  * Control, 2011, section 12.2.6) with feed-forward of the navigation estimator's bias, the at-sea law on eta_hat,
- * nu_hat (docs/nav.md "An at-sea law: the DP PID", D-LAW-5):
+ * nu_hat (docs/nav.md "An at-sea law: the DP PID", D-LAW-6):
  *   e = eta - eta_d   (e_psi wrapped to [-pi, pi)),    z = int_0^t e dt  (|z_i| <= int_max_i; z_i held while
  *                     the allocator saturates and the integral would push further into the residual: dp_law_pid_hold)
  *   tau_c = -R^T(psi) (Kp e + Ki z) - Kd nu - g_ff R^T(psi) b_hat      (Kp, Ki, Kd diagonal, g_ff in [0, 1])
@@ -45,7 +45,7 @@ typedef enum {
     DP_LAW_FTC = 0,  /**< eq. (34): finite-time law with ADS term (chi supplied by dp_ads) */
     DP_LAW_SFTC = 1, /**< eq. (46): simplified law, chi forced to 0 */
     DP_LAW_NITSM = 2, /**< eq. (47): nonsingular integral TSM baseline of ref. [10] */
-    DP_LAW_PID = 3    /**< not the paper's: nonlinear DP PID with bias feed-forward (Fossen 2011, 12.2; D-LAW-5) */
+    DP_LAW_PID = 3    /**< not the paper's: nonlinear DP PID with bias feed-forward (Fossen 2011, 12.2; D-LAW-6) */
 } dp_law_kind_t;
 
 /** Treatment of phi_dot (time derivative of the virtual law, eq. 27). */
@@ -171,7 +171,7 @@ dp_status_t dp_law_init(dp_law_t *self, const dp_law_cfg_t *cfg, const dp_model_
 dp_status_t dp_law_retune(dp_law_t *self, const dp_law_cfg_t *cfg);
 
 /**
- * PID anti-windup by conditional integration (D-LAW-5): given the allocator's residual r = tau_c - tau_achieved
+ * PID anti-windup by conditional integration (D-LAW-6): given the allocator's residual r = tau_c - tau_achieved
  * (body frame) of a saturated allocation, the mask of the earth-frame axes i whose integral step -Ki_i e_i dt
  * would grow the command further into the unmet part, (R(psi) r)_i e_i < 0: bit i set = hold z_i. Pure. Cost:
  * one sin/cos pair, 6 multiply-adds.

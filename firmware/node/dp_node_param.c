@@ -125,7 +125,7 @@ static const pdef_t k_params[] = {
     PV3("OBS_K0", ctrl.obs.K0, 0.0f, 1e3f, 0u),
     PV3("OBS_LMAX", ctrl.obs.L_hat_max, 0.0f, 1e12f, 0u),
     /* law, eqs. (25)-(34), (46), (47) */
-    P("LAW_KIND", PT_INT, PF_COLD, ctrl.law.kind, 0.0f, 3.0f), /* 3: DP_LAW_PID (D-LAW-5) */
+    P("LAW_KIND", PT_INT, PF_COLD, ctrl.law.kind, 0.0f, 3.0f), /* 3: DP_LAW_PID (D-LAW-6) */
     PV3("LAW_K1", ctrl.law.K1, 0.0f, 100.0f, 0u),
     PV3("LAW_EPS1", ctrl.law.eps1, 0.0f, 100.0f, 0u),
     PR("LAW_R1", ctrl.law.r1, 0.0f, 1.0f, 0u),
@@ -142,7 +142,7 @@ static const pdef_t k_params[] = {
     PV3("NIT_K3", ctrl.law.nitsm_k3, 0.0f, 100.0f, 0u),
     PV3("NIT_K4", ctrl.law.nitsm_k4, 0.0f, 100.0f, 0u),
     PV3("LAW_INTMAX", ctrl.law.int_max, 0.0f, 1e12f, 0u),
-    /* the DP PID (LAW_KIND 3; D-LAW-5): tau_c = -R^T (Kp e + Ki z) - Kd nu - PID_FF R^T b_hat */
+    /* the DP PID (LAW_KIND 3; D-LAW-6): tau_c = -R^T (Kp e + Ki z) - Kd nu - PID_FF R^T b_hat */
     PV3("PID_KP", ctrl.law.pid_Kp, 0.0f, 1e12f, 0u),
     PV3("PID_KI", ctrl.law.pid_Ki, 0.0f, 1e12f, 0u),
     PV3("PID_KD", ctrl.law.pid_Kd, 0.0f, 1e12f, 0u),

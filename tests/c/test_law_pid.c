@@ -1,6 +1,6 @@
 /**
  * @file test_law_pid.c
- * @brief Tests of the DP PID law kind of dp_law.c (DP_LAW_PID, D-LAW-5; docs/equations.md "DP PID"):
+ * @brief Tests of the DP PID law kind of dp_law.c (DP_LAW_PID, D-LAW-6; docs/equations.md "DP PID"):
  *          tau_c = -R^T(psi) (Kp e + Ki z) - Kd (nu - R^T eta_d_dot) - g_ff R^T(psi) b_hat,  z = int e dt
  *        against an independent double-precision evaluation of the same formula, the heading wrap, the
  *        configuration refusal (state untouched), the anti-windup (clamp, hold mask of dp_law_pid_hold) and a

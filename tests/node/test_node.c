@@ -475,7 +475,7 @@ static void test_params(void **state)
     /* ADS K_chi is the one K_chi of eqs. 29 and 34 */
     assert_int_equal(dp_node_param_set(n, "ADS_KCHI_Y", 0.4f), DP_OK);
     assert_float_equal(n->ctrl.ads.cfg.K_chi[1], 0.4, 1e-6);
-    /* the DP PID law kind (D-LAW-5): its kind, gains, feed-forward and integral clamp are parameters */
+    /* the DP PID law kind (D-LAW-6): its kind, gains, feed-forward and integral clamp are parameters */
     assert_int_equal(dp_node_param_set(n, "PID_KP_X", 2.0e4f), DP_OK);
     assert_float_equal(n->ctrl.law.cfg.pid_Kp[0], 2.0e4, 1e-3);
     assert_int_equal(dp_node_param_set(n, "PID_KD_N", 9.0e7f), DP_OK);

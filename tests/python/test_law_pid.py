@@ -1,4 +1,4 @@
-"""The DP PID law kind (DP_LAW_PID, D-LAW-5; docs/equations.md "DP PID"): the C law against a numpy reference of
+"""The DP PID law kind (DP_LAW_PID, D-LAW-6; docs/equations.md "DP PID"): the C law against a numpy reference of
 the same equations in both arithmetic variants, its anti-windup, the refusal of bad gains, and a SIL run that
 holds station without a disturbance observer where the paper's law without its observer does not."""
 
