@@ -21,10 +21,11 @@
  *
  * DP_LAW_PID is not the paper's: the nonlinear DP PID of Fossen (Handbook of Marine Craft Hydrodynamics and Motion
  * Control, 2011, section 12.2.6) with feed-forward of the navigation estimator's bias, the at-sea law on eta_hat,
- * nu_hat (docs/nav.md "An at-sea law: the DP PID", D-LAW-6):
+ * nu_hat (docs/nav.md "The DP PID at sea", D-LAW-6):
  *   e = eta - eta_d   (e_psi wrapped to [-pi, pi)),    z = int_0^t e dt  (|z_i| <= int_max_i; z_i held while
  *                     the allocator saturates and the integral would push further into the residual: dp_law_pid_hold)
- *   tau_c = -R^T(psi) (Kp e + Ki z) - Kd nu - g_ff R^T(psi) b_hat      (Kp, Ki, Kd diagonal, g_ff in [0, 1])
+ *   tau_c = -R^T(psi) (Kp e + Ki z) - Kd (nu - R^T(psi) eta_d_dot) - g_ff R^T(psi) b_hat  (Kp, Ki, Kd diagonal,
+ *           g_ff in [0, 1]; for station keeping the derivative term is -Kd nu)
  * b_hat is dp_nav's earth-fixed bias (M nu_dot = -D nu + R^T b + tau): -R^T b_hat cancels it.
  *
  * Two printed terms need care, each selectable (docs/deviations.md):
