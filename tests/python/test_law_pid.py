@@ -171,3 +171,14 @@ def test_pid_holds_station_without_a_disturbance_observer_where_the_papers_law_d
     assert a["heading_p95_deg"] < 0.5, a["heading_p95_deg"]
     paper = sim.run(load_scenario("seagoing-hs25-raw", {k: v for k, v in sets.items() if "law" not in k}))
     assert metrics.from_result(paper)["at_sea"]["footprint_p95_m"] > 0.45  # the bound separates the two laws
+
+
+def test_pid_through_the_estimator_holds_the_heading_where_the_papers_law_does_not() -> None:
+    """The shipped seagoing-hs25-est-pid (realistic sensors, the wave filter, the PID's default gains) against the
+    paper's law in seagoing-hs25-est, seed 42 (docs/nav.md "The DP PID at sea": 1.16 deg against 5.64 deg; the
+    position goal of 0.5 m is met by neither, so only a loose position bound is asserted)."""
+    pid = metrics.from_result(sim.run(load_scenario("seagoing-hs25-est-pid", {"seed": 42})))["at_sea"]
+    ftc = metrics.from_result(sim.run(load_scenario("seagoing-hs25-est", {"seed": 42})))["at_sea"]
+    assert pid["heading_p95_deg"] < 1.5, pid["heading_p95_deg"]
+    assert ftc["heading_p95_deg"] > 1.5, ftc["heading_p95_deg"]  # the bound separates the two laws
+    assert pid["footprint_p95_m"] < 2.0, pid["footprint_p95_m"]
