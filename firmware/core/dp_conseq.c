@@ -20,6 +20,11 @@
 #else
 #define DP_CONSEQ_C_FLOOR 1.0e-4f
 #endif
+/** The IRLS map is homogeneous of degree 1 in c (the weights' scale cancels in every utilisation and bound), so
+ *  nothing fixes c's scale: over a case's iterations it drifts (to 1e4 on the supply vessel's tunnels,
+ *  docs/vessels.md). Past this the new weights are divided by their largest, which changes no result and keeps
+ *  c within [-1e3, 1e3] (the declared range, docs/fixedpoint.md); the paper ship never reaches it. */
+#define DP_CONSEQ_C_RENORM DP_R(1.0e3)
 /** A is treated as singular when det(A) <= this x A00 A11 A22 (Hadamard: det <= the diagonal product). */
 #if DP_REAL_DOUBLE
 #define DP_CONSEQ_DET_REL 1.0e-9
@@ -297,10 +302,14 @@ static int irls_iter(const dp_conseq_geo_t *geo, unsigned n, uint32_t mask, cons
     }
     for (i = 0u; i < n; ++i) {
         if (((mask >> i) & 1u) != 0u) {
-            /* c_i = |g_i| floored; a tunnel's keeps the sign of b.lambda (its side) */
+            /* c_i = |g_i| floored; a tunnel's keeps the sign of b.lambda (its side); divided by g_max past the
+             * renormalisation threshold (scale-free: DP_CONSEQ_C_RENORM) */
             const dp_real_t fl = DP_CONSEQ_C_FLOOR * g_max;
             const dp_real_t m = DP_FABS(g[i]);
-            const dp_real_t ci = (m > fl) ? m : fl;
+            dp_real_t ci = (m > fl) ? m : fl;
+            if (g_max > DP_CONSEQ_C_RENORM) {
+                ci /= g_max;
+            }
             c[i] = (g[i] < DP_R(0.0)) ? -ci : ci;
         }
     }

@@ -203,3 +203,15 @@ def test_supply_vessel_over_the_wire() -> None:
     assert all(r.counters[f"node_thr{i}_available"] == 1 for i in range(6))
     e, e_ref = r.error()[-1], ref.error()[-1]
     assert math.hypot(e[0], e[1]) < 0.2 and math.hypot(e_ref[0], e_ref[1]) < 0.2
+
+
+def test_supply_vessel_pid_gains_follow_the_pole_placement() -> None:
+    """The PID law's gains (D-LAW-6) by the same procedure as the paper ship's, on this vessel's M and D."""
+    cfg = cfgmod.load(SUPPLY)
+    M = np.diag(np.array(cfg["model"]["M"]))
+    D = np.diag(np.array(cfg["model"]["D"]))
+    wn = np.array([0.15, 0.15, 0.25])
+    Kp = M * wn ** 2
+    np.testing.assert_allclose(cfg["law"]["pid_Kp"], Kp, rtol=2e-3)
+    np.testing.assert_allclose(cfg["law"]["pid_Kd"], 2 * 2.0 * M * wn - D, rtol=2e-3)
+    np.testing.assert_allclose(cfg["law"]["pid_Ki"], 0.03 * Kp * wn, rtol=2e-3)
