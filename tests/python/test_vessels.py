@@ -156,7 +156,6 @@ def test_gen_dbc_of_the_paper_ship_is_the_shipped_dbc(tmp_path: Path) -> None:
 def test_supply_vessel_dbc_carries_each_thrusters_range() -> None:
     """cantools (strict) loads the vessel's DBC; each thrust signal carries 1.5 x the thruster's reach (MON-4)."""
     import cantools
-
     from holdfast_sil import dbc
     cfg = cfgmod.load(SUPPLY)
     factors = dbc.thrust_factors(cfg)
