@@ -230,16 +230,22 @@ def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
     hit = np.nonzero(run & ((alarms & r.alarms) != 0))[0] if r.alarms else np.array([], dtype=int)
     f_cmd = res.out["f_cmd_N"]
     dfc = np.abs(np.diff(f_cmd[m], axis=0)).max(axis=0) if m.sum() > 1 else np.zeros(f_cmd.shape[1])
-    # a silent thruster failure is observable only once the thruster is asked for something it does not do:
-    # thrust error > OBS_F_N or azimuth error > OBS_A_DEG on a faulted thruster (the drive's own lag aside)
-    bad = sorted({int(f["thruster"]) for f in r.thr_faults})
+    # a silent thruster failure is observable only once the thruster is asked for something it does not do, in
+    # the quantity the fault acts on (the drive's own lag aside): thrust error > OBS_F_N for a thrust fault
+    # (fail_zero, reduced_thrust), azimuth error > OBS_A_DEG for a stuck azimuth. (A stuck azimuth's thrust
+    # follows its command; counting its thrust lag made it "observable" 0.3 s after the fault, seconds before
+    # its azimuth error showed.)
     t_obs = t_fault
-    if bad:
-        a_cmd = res.out["alpha_cmd_rad"][:, bad]
-        a_err = np.abs((a_cmd - res.alpha_act[:, bad] + np.pi) % (2 * np.pi) - np.pi)
-        obs = m & ((np.abs(f_cmd[:, bad] - res.f_act[:, bad]) > OBS_F_N).any(axis=1) |
-                   (np.degrees(a_err) > OBS_A_DEG).any(axis=1))
-        idx = np.nonzero(obs)[0]
+    if r.thr_faults:
+        obs = np.zeros(res.t.shape, dtype=bool)
+        for fl in r.thr_faults:
+            i = int(fl["thruster"])
+            if fl["kind"] == "stuck_azimuth":
+                a_err = np.abs((res.out["alpha_cmd_rad"][:, i] - res.alpha_act[:, i] + np.pi) % (2 * np.pi) - np.pi)
+                obs |= np.degrees(a_err) > OBS_A_DEG
+            else:
+                obs |= np.abs(f_cmd[:, i] - res.f_act[:, i]) > OBS_F_N
+        idx = np.nonzero(m & obs)[0]
         t_obs = float(res.t[idx[0]]) if idx.size else math.inf
     det_t = float(tt[hit[0]]) if hit.size else math.inf
     t_obs = min(t_obs, det_t) if math.isfinite(det_t) else t_obs  # detected before it showed (a FAULT bit)
