@@ -77,33 +77,6 @@ static void paper_model(dp_model_t *m)
     assert_int_equal(dp_model_init(m), DP_OK);
 }
 
-/* Section 4 gains (config/holdfast.toml). */
-static void paper_cfg(dp_law_cfg_t *c, dp_law_kind_t kind)
-{
-    memset(c, 0, sizeof(*c));
-    c->kind = kind;
-    set3c(c->K1, 0.055, 0.045, 0.035);
-    set3c(c->eps1, 0.01, 0.01, 0.01);
-    c->r1 = DP_R(0.6);
-    set3c(c->lambda, 0.05, 0.05, 0.05);
-    c->rho = DP_R(0.8);
-    set3c(c->K2, 0.031, 0.023, 0.035);
-    set3c(c->eps2, 0.03, 0.03, 0.012);
-    c->r2 = DP_R(0.6);
-    c->phidot_mode = DP_PHIDOT_REGULARISED;
-    set3c(c->phidot_delta, 0.05, 0.05, 0.001);
-    c->phidot_tau_s = DP_R(0.5);
-    c->theta_mode = DP_THETA_REGULARISED;
-    set3c(c->theta_delta, 0.01, 0.01, 0.001);
-    set3c(c->nitsm_k1, 0.1, 0.1, 0.1);
-    set3c(c->nitsm_k2, 1e-3, 1e-3, 1e-3);
-    set3c(c->nitsm_k3, 0.1, 0.1, 0.1);
-    set3c(c->nitsm_k4, 1.0, 1.0, 1.0);
-    c->nitsm_sign = DP_NITSM_CORRECTED;
-    set3c(c->tau_max, 1.0e6, 1.0e6, 1.0e8);
-    set3c(c->int_max, 1.0e3, 1.0e3, 1.0e3);
-}
-
 /* ---- reference vectors ----------------------------------------------------------------------------------- */
 
 typedef struct {
@@ -305,14 +278,14 @@ static void test_init_validation(void **state)
     dp_law_t l;
     (void)state;
     paper_model(&m);
-    paper_cfg(&c, DP_LAW_FTC);
+    tu_paper_law_cfg(&c, DP_LAW_FTC);
     assert_int_equal(dp_law_init(NULL, &c, &m), DP_ERR_INVAL);
     assert_int_equal(dp_law_init(&l, NULL, &m), DP_ERR_INVAL);
     assert_int_equal(dp_law_init(&l, &c, NULL), DP_ERR_INVAL);
     assert_int_equal(dp_law_init(&l, &c, &m), DP_OK);
 #define EXPECT(stmt, kind, status)                                                                                 \
     do {                                                                                                           \
-        paper_cfg(&c, kind);                                                                                       \
+        tu_paper_law_cfg(&c, kind);                                                                                       \
         stmt;                                                                                                      \
         assert_int_equal(dp_law_init(&l, &c, &m), status);                                                         \
     } while (0)
@@ -383,7 +356,7 @@ static void test_sftc_ignores_chi_and_ftc_matches_at_zero(void **state)
     memset(&b, 0, sizeof(b));
     memset(&z, 0, sizeof(z));
     paper_model(&m);
-    paper_cfg(&c, DP_LAW_SFTC);
+    tu_paper_law_cfg(&c, DP_LAW_SFTC);
     assert_int_equal(dp_law_init(&sftc, &c, &m), DP_OK);
     c.kind = DP_LAW_FTC;
     assert_int_equal(dp_law_init(&ftc, &c, &m), DP_OK);
@@ -417,7 +390,7 @@ static void test_phidot_matches_finite_difference(void **state)
     int k, i, mode;
     double worst = 0.0;
     (void)state;
-    paper_cfg(&c, DP_LAW_SFTC);
+    tu_paper_law_cfg(&c, DP_LAW_SFTC);
     for (mode = 0; mode < 2; ++mode) {
         c.phidot_mode = mode == 0 ? DP_PHIDOT_PRINTED : DP_PHIDOT_REGULARISED;
         for (k = 0; k < 20; ++k) {
@@ -485,7 +458,7 @@ static void test_theta_identity(void **state)
     const dp_vec3_t s_small = {DP_R(0.003), DP_R(0.0), DP_R(-2e-4)};
     dp_vec3_t th_p, th_r;
     (void)state;
-    paper_cfg(&c, DP_LAW_SFTC);
+    tu_paper_law_cfg(&c, DP_LAW_SFTC);
     c.theta_mode = DP_THETA_PRINTED;
     assert_int_equal(dp_law_theta(&c, s, th_p), 0);
     assert_true(fabs((double)dp_vdot(s, th_p) - 1.0) < 1e-6);
@@ -526,7 +499,7 @@ static void test_update_reject_and_clamps(void **state)
     int k;
     (void)state;
     paper_model(&m);
-    paper_cfg(&c, DP_LAW_SFTC);
+    tu_paper_law_cfg(&c, DP_LAW_SFTC);
     c.int_max[0] = DP_R(0.5);
     assert_int_equal(dp_law_init(&l, &c, &m), DP_OK);
     law_eval(&l, eta, nu, eta_d, zero, zero, zero, zero, zero, zero, DP_R(0.1), &sig);
@@ -589,7 +562,7 @@ static void test_phidot_printed_unbounded_sweep(void **state)
     int k;
     (void)state;
     paper_model(&m);
-    paper_cfg(&c, DP_LAW_SFTC);
+    tu_paper_law_cfg(&c, DP_LAW_SFTC);
     c.phidot_mode = DP_PHIDOT_PRINTED;
     assert_int_equal(dp_law_init(&lp, &c, &m), DP_OK);
     c.phidot_mode = DP_PHIDOT_REGULARISED;
@@ -756,7 +729,7 @@ static void test_closed_loop_phidot_theta_modes(void **state)
     for (pm = 0; pm < 3; ++pm) {
         for (tm = 0; tm < 3; ++tm) {
             char name[64];
-            paper_cfg(&c, DP_LAW_SFTC);
+            tu_paper_law_cfg(&c, DP_LAW_SFTC);
             c.phidot_mode = (dp_phidot_mode_t)pm;
             c.theta_mode = (dp_theta_mode_t)tm;
             closed_loop(&c, 400.0, &r[pm][tm]);
@@ -790,7 +763,7 @@ static void test_nitsm_printed_sign_unstable(void **state)
     loop_t rc, rp;
     (void)state;
     printf("NITSM closed loop (eq. 47), section 4.1 gains k1 = 0.1, k2 = 1e-3, k3 = 0.1, k4 = 1, 400 s:\n");
-    paper_cfg(&c, DP_LAW_NITSM);
+    tu_paper_law_cfg(&c, DP_LAW_NITSM);
     c.nitsm_sign = DP_NITSM_CORRECTED;
     closed_loop(&c, 400.0, &rc);
     print_loop("CORRECTED (-k1 sigma)", &rc);
@@ -829,7 +802,7 @@ static void test_nitsm_sigma_growth_rate(void **state)
         const dp_vec3_t zero = {DP_R(0.0), DP_R(0.0), DP_R(0.0)};
         int k, sub;
         double rate;
-        paper_cfg(&c, DP_LAW_NITSM);
+        tu_paper_law_cfg(&c, DP_LAW_NITSM);
         c.nitsm_sign = sign ? DP_NITSM_PRINTED : DP_NITSM_CORRECTED;
         set3c(c.eps1, 0.0, 0.0, 0.0);
         set3c(c.nitsm_k2, 0.0, 0.0, 0.0);

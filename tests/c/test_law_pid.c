@@ -44,23 +44,8 @@ static void paper_model(dp_model_t *m)
 /* A valid PID configuration: the paper's gains in the paper's fields, the default PID gains (holdfast.toml). */
 static void pid_cfg(dp_law_cfg_t *c)
 {
-    memset(c, 0, sizeof(*c));
-    c->kind = DP_LAW_PID;
-    set3(c->K1, 0.055, 0.045, 0.035);
-    set3(c->eps1, 0.01, 0.01, 0.01);
-    c->r1 = DP_R(0.6);
-    set3(c->lambda, 0.05, 0.05, 0.05);
-    c->rho = DP_R(0.8);
-    set3(c->K2, 0.031, 0.023, 0.035);
-    set3(c->eps2, 0.03, 0.03, 0.012);
-    c->r2 = DP_R(0.6);
-    c->phidot_mode = DP_PHIDOT_REGULARISED;
-    set3(c->phidot_delta, 0.05, 0.05, 0.001);
-    c->theta_mode = DP_THETA_REGULARISED;
-    set3(c->theta_delta, 0.01, 0.01, 0.001);
-    set3(c->nitsm_k4, 1.0, 1.0, 1.0);
+    tu_paper_law_cfg(c, DP_LAW_PID);
     set3(c->tau_max, 1.0e7, 1.0e7, 1.0e9);
-    set3(c->int_max, 1.0e3, 1.0e3, 1.0e3);
     set3(c->pid_Kp, 3.623e4, 4.920e4, 2.658e7);
     set3(c->pid_Ki, 1.630e2, 2.214e2, 1.993e5);
     set3(c->pid_Kd, 9.655e5, 1.311e6, 4.249e8);
