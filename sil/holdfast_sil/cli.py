@@ -6,7 +6,7 @@
     holdfast-sil report [--out build/report] [--jobs N] [--no-convergence]
     holdfast-sil seagoing [--out build/seagoing] [--jobs N] [--set KEY=VALUE ...]
     holdfast-sil sweep [--out build/sweep] [--jobs N] [--scheme NAME ...] [--az DEG_S ...] [--df KN_S ...]
-    holdfast-sil bench [--scenario case2-ftc-ado-ads] [--repeat 5]
+    holdfast-sil bench [--scenario case2-ftc-ado-ads] [--repeat 5] [--set KEY=VALUE ...]
     holdfast-sil coeffs [--check]
     holdfast-sil capability [--out build/capability] [--scheduler ADDRESS] [--workers N] [--step-deg 10]
                             [--failures all|none|1,2] [--duration S] [--warmup S] [--pos-limit M] [--psi-limit DEG]
@@ -92,7 +92,7 @@ def cmd_sweep(a: argparse.Namespace) -> int:
 def cmd_bench(a: argparse.Namespace) -> int:
     from . import sim
     from .scenario import load_scenario
-    scn = load_scenario(a.scenario)
+    scn = load_scenario(a.scenario, _parse_sets(a.set))
     sim.run(scn, variant=a.variant)  # warm-up (imports, page cache)
     from .plant import available
     walls = []
@@ -232,6 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario", default="case2-ftc-ado-ads")
     b.add_argument("--repeat", type=int, default=5)
     b.add_argument("--variant", choices=sorted(linkmod.VARIANTS), default="double")
+    b.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. sea.trig=\"table\" (docs/capability.md)")
     b.set_defaults(fn=cmd_bench)
     v = sub.add_parser("vessel", help="a vessel's report section: its scenarios intact and with each single "
                        "thruster failure")

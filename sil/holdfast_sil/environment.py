@@ -43,6 +43,9 @@ except ImportError:  # not built: numpy does it
 KNOT = 1852.0 / 3600.0  # m/s
 
 
+#: SeaState.trig values
+TRIG_MODES = ("exact", "table")
+
 @dataclass
 class SeaState:
     """One sea state: Table 2 values plus holdfast's directions (the direction each comes FROM, earth frame,
@@ -71,6 +74,11 @@ class SeaState:
     ramp_t1_s: float = 0.0
     ramp_from: float = 1.0
     ramp_to: float = 1.0
+    #: how the precomputation forms its phases (docs/capability.md "Fast phases"): "exact" (the default, every
+    #: scenario's regression anchor) takes sin and cos of every phase omega_j t + eps_j on the grid; "table" forms
+    #: e^{i omega_j t} by angle addition from a table of one chunk's steps and one exact phasor per chunk
+    #: (bounded error of a few ulp, no drift; results equal to exact within the documented tolerance only)
+    trig: str = "exact"
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -98,6 +106,8 @@ class SeaState:
                 raise ValueError(f"sea.{name} = {v!r}: expected a whole number >= 1")
         if not isinstance(self.gusts, bool):
             raise ValueError(f"sea.gusts = {self.gusts!r}: expected true or false")
+        if self.trig not in TRIG_MODES:
+            raise ValueError(f"sea.trig = {self.trig!r}: expected one of {', '.join(TRIG_MODES)}")
         if min(self.Hs_m, self.wind_kn, self.current_kn, self.kappa) < 0.0:
             raise ValueError("sea.Hs_m, wind_kn, current_kn and kappa must be >= 0")
         if not (self.T01_s > 0.0 and 0.0 < self.omega_min < self.omega_max
@@ -165,7 +175,7 @@ def _lut_eval(lut: list[tuple[float, float, float]], gamma_deg: float) -> tuple[
 
 #: SeaState fields the precomputed series depend on (not the directions)
 _SERIES_FIELDS = ("Hs_m", "T01_s", "wind_kn", "current_kn", "gusts", "kappa", "n_wave", "n_wind", "omega_min",
-                  "omega_max", "f_wind_min_hz", "f_wind_max_hz")
+                  "omega_max", "f_wind_min_hz", "f_wind_max_hz", "trig")
 _PRECOMPUTED: dict[Any, dict[str, Any]] = {}
 _PRECOMPUTED_MAX = 0
 
@@ -211,6 +221,26 @@ def _c_trig() -> _CTrig | None:
     if _cplant is None or os.environ.get("HOLDFAST_PLANT", "c") == "python":
         return None
     return _CTrig(_cplant)
+
+
+class _TablePhases:
+    """e^{i (w_j t_k + p_j)} on the grid t_k = k dt by angle addition (SeaState.trig = "table"): a chunk's rows
+    are S[m, j] e^{i (w_j t_lo + p_j)}, S[m, j] = e^{i w_j m dt} tabulated once for m < chunk, so a sum
+    sum_j S[m, j] base_j c_j is one matrix product S @ (base c) and the run takes chunk + n / chunk phasors per
+    component instead of n. Each term carries the rounding of two phasors and one product (a few ulp, the same
+    order as the exact path's own phase rounding, ulp(w t) ~ 2e-13 rad at 500 s), and nothing accumulates."""
+
+    def __init__(self, dt: float, w: np.ndarray, p: np.ndarray, chunk: int) -> None:
+        self.dt, self.w, self.p = float(dt), np.asarray(w, dtype=float), np.asarray(p, dtype=float)
+        x = self.w * (np.arange(chunk) * self.dt)[:, None]
+        self.S = np.empty(x.shape, dtype=complex)
+        self.S.real = np.cos(x)
+        self.S.imag = np.sin(x)
+
+    def base(self, lo: int) -> np.ndarray:
+        """e^{i (w_j t_lo + p_j)}, t_lo = lo dt as the grid forms it."""
+        x = self.w * (lo * self.dt) + self.p
+        return np.cos(x) + 1j * np.sin(x)
 
 
 class Environment:
@@ -267,10 +297,15 @@ class Environment:
         self.wind_f_hz, self.wind_amp, self.wind_phase = fk, ak, phik
         V = np.full(n, V10)
         trig = _c_trig()
+        table = sea.trig == "table"
         if V10 > 0 and sea.gusts:
+            tg = _TablePhases(dt_grid, 2.0 * np.pi * fk, phik, 4096) if table else None
             for lo in range(0, n, 4096):
                 tt = self.t_grid[lo:lo + 4096, None]
-                if trig is None:
+                if tg is not None:
+                    # sum_k a_k cos(w_k t + phi_k) = Re(S @ (a base))
+                    V[lo:lo + 4096] += (tg.S[:tt.shape[0]] @ (ak * tg.base(lo))).real
+                elif trig is None:
                     V[lo:lo + 4096] += (ak * np.cos(2.0 * np.pi * fk * tt + phik)).sum(axis=1)
                 else:
                     V[lo:lo + 4096] += trig.gusts(tt[:, 0], 2.0 * np.pi * fk, phik, ak).sum(axis=1)
@@ -298,8 +333,12 @@ class Environment:
         E = np.zeros((n, 3))
         if sea.Hs_m > 0:
             cj = Aj[:, None] * np.sqrt(T0)  # (n_wave, 3)
+            tw = _TablePhases(dt_grid, wj, epsj, 2048) if table else None
             for lo in range(0, n, 2048):
                 tt = self.t_grid[lo:lo + 2048, None]
+                if tw is not None:
+                    E[lo:lo + 2048] = np.abs(tw.S[:tt.shape[0]] @ (tw.base(lo)[:, None] * cj)) ** 2
+                    continue
                 # e^{i x}, x = omega_j t + eps_j, as cos x + i sin x: the same values as np.exp(1j * x)
                 # (exp(0) = 1 exactly), without the scalar complex-exp loop (tests/python/test_capability.py
                 # checks the identity)

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .angles import wrap_pi
 from .environment import Environment, NoEnvironment
@@ -101,7 +102,12 @@ def run(scn: Scenario, link: ControllerLink | None = None, variant: str = "doubl
         link = make_link(transport, scn.ctrl_cfg, n_thr, variant)
     recorder = Recorder(record, n_thr, ctrl_cfg=scn.ctrl_cfg) if record is not None else None
     try:
-        return _run(scn, link, progress, recorder)
+        # One BLAS thread: the run's only BLAS calls are the environment's small products (2048 x n_wave by
+        # n_wave x 3), which a BLAS thread pool splits and then spins on, taking the core from the run's own
+        # loop (a 500 s Case 2 run: 0.48 s wall with OpenBLAS's default pool on 2 cores, 0.24 s with one
+        # thread; the same bits, docs/capability.md "Speed").
+        with threadpool_limits(limits=1, user_api="blas"):
+            return _run(scn, link, progress, recorder)
     finally:
         if recorder is not None:
             recorder.close()

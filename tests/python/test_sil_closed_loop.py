@@ -113,3 +113,39 @@ def test_cli_record_option(tmp_path):
     assert len(got.steps) == 21 and got.source == record.SOURCE_DOUBLE
     res = run("sec41-sftc", duration_s=2.0)
     np.testing.assert_allclose(got.steps["tau_c"], res.out["tau_c"], rtol=1e-6, atol=1e-3)
+
+
+def test_table_phases_keep_the_case2_run_within_its_tolerance():
+    # sea.trig = "table" (docs/capability.md "Speed"): a different rounding of the environment's phases, which the
+    # sliding-mode switching amplifies from 1e-14 to a few micrometres and newtons (measured on 500 s runs: position
+    # 1.7e-6 m, thrust 1.6 N, azimuth 2.2e-5 rad at most), never to a different outcome
+    a = run("case2-ftc-ado", duration_s=250.0)
+    b = run("case2-ftc-ado", duration_s=250.0, **{"sea.trig": "table"})
+    assert not np.array_equal(a.eta, b.eta)
+    assert np.abs(a.eta - b.eta).max() < 1e-4
+    assert np.abs(a.f_act - b.f_act).max() < 50.0
+    assert np.abs(a.alpha_act - b.alpha_act).max() < 1e-3
+    ma, mb = metrics.from_result(a), metrics.from_result(b)
+    assert np.allclose(ma["steady_max_abs_err"], mb["steady_max_abs_err"], rtol=1e-4, atol=1e-6)
+
+
+def test_a_run_uses_one_blas_thread_and_gives_the_pool_back(monkeypatch):
+    # sim.run limits BLAS to one thread for the run (the environment's small products; a pool spins and takes the
+    # core from the loop) and restores the process's setting afterwards
+    from threadpoolctl import threadpool_info
+
+    def blas_threads():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    before = blas_threads()
+    seen = []
+    real = sim.Environment
+
+    def spy(*args, **kw):
+        seen.append(blas_threads())
+        return real(*args, **kw)
+
+    monkeypatch.setattr(sim, "Environment", spy)
+    run("case2-ftc-ado", duration_s=5.0)
+    assert seen and seen[0] and all(n == 1 for n in seen[0])
+    assert blas_threads() == before

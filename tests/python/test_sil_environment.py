@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -111,3 +112,44 @@ def test_unknown_sea_keys_are_refused():
         sea_state_from({"case": "1", "Hs": 3.0})
     with pytest.raises(ValueError):
         sea_state_from({"case": "9"})
+
+
+def test_table_phases_give_the_exact_series_within_a_few_ulp():
+    # sea.trig = "table" (angle addition from one chunk's table): the same series as the exact phases to rounding,
+    # and not the same bits (a different computation, which is why it is opt-in). Against a reference in long
+    # double (x87: 11 more bits for the phases and their sums) both paths are equally close along a 500 s run:
+    # each carries the rounding of its phases, ulp(omega t), and the table adds nothing that accumulates.
+    sea = sea_state_from({"case": "2"})
+    ex = Environment(sea, 500.0, 0.01, seed=1)
+    tb = Environment(dataclasses.replace(sea, trig="table"), 500.0, 0.01, seed=1)
+    assert ex.E_wave.shape == tb.E_wave.shape == (50008, 3)
+    scale = np.abs(ex.E_wave).max(axis=0)
+    assert (np.abs(tb.E_wave - ex.E_wave) / scale).max() < 1e-12
+    assert not np.array_equal(tb.E_wave, ex.E_wave)
+    if np.finfo(np.longdouble).nmant >= 63:
+        w, eps = ex.wave_omega.astype(np.longdouble), ex.wave_phase.astype(np.longdouble)
+        cj = (ex.wave_amp[:, None] * np.sqrt(ex.wave_T0)).astype(np.longdouble)
+        e_ex, e_tb = [], []
+        for k in (0, 1, 2047, 2048, 12345, 25000, 40000, 50007):  # chunk edges, the middle, the end
+            x = w * np.longdouble(ex.t_grid[k]) + eps
+            re = (np.cos(x)[:, None] * cj).sum(axis=0)
+            im = (np.sin(x)[:, None] * cj).sum(axis=0)
+            ref = re * re + im * im
+            e_ex.append(float(np.abs((ex.E_wave[k] - ref) / scale).max()))
+            e_tb.append(float(np.abs((tb.E_wave[k] - ref) / scale).max()))
+        assert max(e_ex) < 1e-13 and max(e_tb) < 1e-13
+        assert max(e_tb) <= 2.0 * max(e_ex) + 1e-15
+    assert np.abs(tb.V_wind - ex.V_wind).max() < 1e-12 * ex.V_wind.max()
+    for t in (0.0, 123.45, 499.99):
+        np.testing.assert_allclose(tb.load(t, 0.3, 0.1, -0.05, 0.001), ex.load(t, 0.3, 0.1, -0.05, 0.001),
+                                   rtol=1e-11, atol=1e-6)
+
+
+def test_trig_mode_is_validated_and_exact_by_default():
+    assert SeaState().trig == "exact"
+    assert sea_state_from({"case": "2"}).trig == "exact"
+    assert sea_state_from({"case": "2", "trig": "table"}).trig == "table"
+    with pytest.raises(ValueError, match="sea.trig"):
+        sea_state_from({"case": "2", "trig": "fast"})
+    with pytest.raises(ValueError, match="sea.trig"):
+        SeaState(trig=1)  # type: ignore[arg-type]
