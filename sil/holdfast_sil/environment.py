@@ -46,6 +46,7 @@ KNOT = 1852.0 / 3600.0  # m/s
 #: SeaState.trig values
 TRIG_MODES = ("exact", "table")
 
+
 @dataclass
 class SeaState:
     """One sea state: Table 2 values plus holdfast's directions (the direction each comes FROM, earth frame,
