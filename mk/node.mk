@@ -6,6 +6,7 @@
 #   make fuzz-node   libFuzzer on every tests/fuzz/fuzz_*.c target (node CAN, MAVLink, NMEA, parameter store,
 #                    the core's step), FUZZ_SECONDS each (default 6: the CI slice; make fuzz-long is the campaign)
 #   make fuzz-long   the long run: FUZZ_RUNS (default 10 million) executions of the CAN, MAVLink and core-step targets
+#                    (one per make job: make -j3 fuzz-long runs them side by side)
 
 NODE_DIR := firmware/node
 NODE_DBC := $(NODE_DIR)/holdfast.dbc
@@ -100,19 +101,20 @@ fuzz-node: $(addprefix $(FUZZ_DIR)/,$(FUZZ_TARGETS))
 	done
 
 # The documented long run (issue: 10 million executions each for the CAN, MAVLink and core-step targets): the
-# same binaries and corpora as fuzz-node, -runs=FUZZ_RUNS per target, one after the other; prints each target's
-# executions, new units and wall time, and stops at the first finding.
-.PHONY: fuzz-long
-fuzz-long: $(addprefix $(FUZZ_DIR)/,$(FUZZ_LONG_TARGETS))
-	@set -e; for f in $(FUZZ_LONG_TARGETS); do \
-	  mkdir -p $(FUZZ_DIR)/corpus-$$f; \
-	  echo "== fuzz $$f ($(FUZZ_RUNS) executions)"; s=$$(date +%s); \
-	  $(FUZZ_DIR)/$$f -runs=$(FUZZ_RUNS) -max_len=$(FUZZ_LONG_MAX_LEN) -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
-	    -artifact_prefix=$(FUZZ_DIR)/ $(FUZZ_DIR)/corpus-$$f 2>$(FUZZ_DIR)/$$f-long.log || \
-	    { tail -50 $(FUZZ_DIR)/$$f-long.log; exit 1; }; \
-	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' $(FUZZ_DIR)/$$f-long.log; \
-	  echo "   $$(( $$(date +%s) - s )) s"; \
-	done
+# same binaries and corpora as fuzz-node, -runs=FUZZ_RUNS per target, one target per make job (`make -j3
+# fuzz-long` runs the three side by side); prints each target's executions, new units and wall time, and fails at
+# the first finding (its input in $(FUZZ_DIR)/crash-*, the log in $(FUZZ_DIR)/TARGET-long.log).
+FUZZ_LONG_RUNS := $(addprefix fuzz-long-,$(FUZZ_LONG_TARGETS))
+.PHONY: fuzz-long $(FUZZ_LONG_RUNS)
+fuzz-long: $(FUZZ_LONG_RUNS)
+$(FUZZ_LONG_RUNS): fuzz-long-%: $(FUZZ_DIR)/%
+	@mkdir -p $(FUZZ_DIR)/corpus-$*
+	@echo "== fuzz $* ($(FUZZ_RUNS) executions)"; s=$$(date +%s); \
+	  $(FUZZ_DIR)/$* -runs=$(FUZZ_RUNS) -max_len=$(FUZZ_LONG_MAX_LEN) -timeout=5 -rss_limit_mb=1024 \
+	    -print_final_stats=1 -artifact_prefix=$(FUZZ_DIR)/ $(FUZZ_DIR)/corpus-$* 2>$(FUZZ_DIR)/$*-long.log || \
+	    { tail -50 $(FUZZ_DIR)/$*-long.log; exit 1; }; \
+	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' $(FUZZ_DIR)/$*-long.log | sed 's/^/$*: /'; \
+	  echo "$*: $$(( $$(date +%s) - s )) s wall"
 
 # mk/cross.mk (included before this file) declares the Cortex-M node libraries; their object lists can only be
 # known here, where NODE_SRC is defined (prerequisites are expanded when a rule is read).
