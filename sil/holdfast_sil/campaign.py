@@ -175,6 +175,29 @@ def _observe_daemon(link: Any, ticks: list[tuple[float, int, int, int]]) -> None
     link.on_period = sample
 
 
+def _healthy_azimuth(res: Any, i: int, t_fault: float, lead_s: float = 20.0) -> tuple[np.ndarray, float]:
+    """Thruster i's azimuth had its drive stayed healthy: the plant's own law (thrusters.Thrusters.step, the same
+    physics sub-steps) fed the run's commands from lead_s before the fault on. Returns the azimuth per control
+    period (the actual one before that start) and, as a check of the replica, its largest difference from the
+    actual azimuth before the fault, deg (0 to round-off: the drive was healthy then)."""
+    from .thrusters import Thrusters
+    scn = res.scenario
+    t = res.t
+    k0 = int(np.searchsorted(t, max(t_fault - lead_s, 0.0) - 1e-9))
+    drive = Thrusters([scn.specs[i]], f=[float(res.f_act[k0, i])], alpha=[float(res.alpha_act[k0, i])])
+    cmd_f = res.out["f_cmd_N"][:, i]
+    cmd_a = res.out["alpha_cmd_rad"][:, i]
+    h = scn.dt_s / scn.n_sub
+    a_h = np.array(res.alpha_act[:, i], dtype=float)
+    for k in range(k0, len(t) - 1):
+        for _ in range(scn.n_sub):
+            drive.step(h, [float(cmd_f[k])], [float(cmd_a[k])])
+        a_h[k + 1] = drive.alpha[0]
+    pre = (t >= t[k0]) & (t < t_fault - 1e-9)
+    d = np.abs((a_h[pre] - res.alpha_act[pre, i] + np.pi) % (2 * np.pi) - np.pi)
+    return a_h, float(np.degrees(d.max())) if d.size else 0.0
+
+
 def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
             on_link: Callable[[Any], None] | None = None,
             overrides: dict[str, Any] | None = None, transport: str = "virtual") -> dict[str, Any]:
@@ -232,17 +255,23 @@ def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
     dfc = np.abs(np.diff(f_cmd[m], axis=0)).max(axis=0) if m.sum() > 1 else np.zeros(f_cmd.shape[1])
     # a silent thruster failure is observable only once the thruster is asked for something it does not do, in
     # the quantity the fault acts on (the drive's own lag aside): thrust error > OBS_F_N for a thrust fault
-    # (fail_zero, reduced_thrust), azimuth error > OBS_A_DEG for a stuck azimuth. (A stuck azimuth's thrust
-    # follows its command; counting its thrust lag made it "observable" 0.3 s after the fault, seconds before
-    # its azimuth error showed.)
+    # (fail_zero, reduced_thrust), and for a stuck azimuth an azimuth more than OBS_A_DEG away from where a
+    # healthy drive would be (_healthy_azimuth: the plant's own servo law fed the same commands). (A stuck
+    # azimuth's thrust follows its command; counting its thrust lag made it "observable" 0.3 s after the fault,
+    # seconds before its azimuth error showed. Against the command instead of a healthy drive, a command hunting
+    # past the stuck azimuth at 10 deg/s made it "observable" for one period while a healthy drive, 0.5 s behind,
+    # would have been 5 deg off too.)
     t_obs = t_fault
+    healthy_err = 0.0
     if r.thr_faults:
         obs = np.zeros(res.t.shape, dtype=bool)
         for fl in r.thr_faults:
             i = int(fl["thruster"])
             if fl["kind"] == "stuck_azimuth":
-                a_err = np.abs((res.out["alpha_cmd_rad"][:, i] - res.alpha_act[:, i] + np.pi) % (2 * np.pi) - np.pi)
-                obs |= np.degrees(a_err) > OBS_A_DEG
+                a_h, pre_err = _healthy_azimuth(res, i, t_fault)
+                healthy_err = max(healthy_err, pre_err)
+                a_err = np.abs((a_h - res.alpha_act[:, i] + np.pi) % (2 * np.pi) - np.pi)
+                obs |= m & (np.degrees(a_err) > OBS_A_DEG)
             else:
                 obs |= np.abs(f_cmd[:, i] - res.f_act[:, i]) > OBS_F_N
         idx = np.nonzero(m & obs)[0]
@@ -254,6 +283,7 @@ def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
         "detect_s": det_t - t_fault,
         "observable_s": t_obs - t_fault,
         "detect_obs_s": max(0.0, det_t - t_obs) if math.isfinite(t_obs) else math.inf,
+        "healthy_model_err_deg": healthy_err,
         "pos_max_m": float(np.hypot(e[m, 0], e[m, 1]).max()),
         "psi_max_deg": float(np.degrees(np.abs(e[m, 2]).max())),
         "pos_pre_m": float(np.hypot(e[pre, 0], e[pre, 1]).max()) if pre.any() else math.nan,

@@ -469,6 +469,7 @@ def linearisation_bound(cfg: dict, f0: np.ndarray, lb: np.ndarray, ub: np.ndarra
 def compare(core: ModuleType, cases: int, seed: int, ref_weights: bool, ref_ship: bool = False) -> dict[str, float]:
     rng = np.random.default_rng(seed)
     ref = reference_cfg()
+    ref["max_iter"] = ITER_MAX   # the optimum is compared: solved to convergence, not the shipped cap (D-ALLOC-7)
     gaps, bounds_, res_a, res_n = [], [], [], []
     for k in range(cases):
         if ref_ship:

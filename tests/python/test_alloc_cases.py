@@ -184,18 +184,34 @@ def test_tau_matches_numpy(core: ModuleType) -> None:
         np.testing.assert_allclose(list(out), want, rtol=rtol, atol=rtol * 65e3 * 30)
 
 
-def test_reference_demand_met_and_counters(core: ModuleType) -> None:
-    """A reachable demand held for a while is met to 1 % of tau_ref; counters count."""
+@pytest.mark.parametrize("cap", ["shipped", "converge"])
+def test_reference_demand_met_and_counters(core: ModuleType, cap: str) -> None:
+    """A reachable demand held for a while is met to 1 % of tau_ref; counters count.
+
+    With the shipped cap (3 per period, D-ALLOC-7) the ramp's solves are cut short and counted, and the
+    continuation from their working sets reaches the optimum: once the thrusters have ramped and turned every
+    solve converges. (The held point is not the uncapped run's bit for bit: the rate-limited ramp takes another
+    path, and with four azimuths the azimuth-change cost holds the azimuths where the path left them, 0.3 deg
+    apart here.)"""
     d = reference_cfg()
+    if cap == "converge":
+        d["max_iter"] = ITER_MAX
     a, _ = new_alloc(core, d)
     tau = [6e4, -3e4, 4e5]
-    for _ in range(300):
-        s = solve(core, a, tau, 0xF)
-        assert s.status == DP_OK
+    steps = [solve(core, a, tau, 0xF) for _ in range(300)]
+    assert all(s.status == DP_OK for s in steps)
+    s = steps[-1]
     tref = np.array([65e3, 65e3, 65e3 * 23.0])
     assert np.all(np.abs(s.residual) < 0.01 * tref), s.residual
     np.testing.assert_allclose(s.residual, np.array(tau) - s.tau_achieved, rtol=1e-5, atol=1e-6 * 65e3)
-    assert a.n_calls == 300 and a.n_cap_hits == 0 and a.iter_max_seen >= 1
+    cut = [k for k, x in enumerate(steps) if not x.converged]
+    assert all(x.iterations <= d["max_iter"] for x in steps)
+    assert all((x.flags & 1) == (0 if x.converged else 1) for x in steps)  # DP_ALLOC_FLAG_CAP on a cut solve
+    assert a.n_calls == 300 and a.n_cap_hits == len(cut) and a.iter_max_seen >= 1
+    if cap == "converge":
+        assert not cut
+    else:
+        assert 0 < len(cut) and max(cut) < 100, cut   # cut short while ramping, converged for the last 200
     assert 0 < a.n_saturated < 300  # saturated while the thrusters ramp and turn, not at the end
     s = solve(core, a, [1e7, 0, 0], 0xF)  # far outside the attainable set
     assert a.n_saturated >= 1 and s.status == DP_OK

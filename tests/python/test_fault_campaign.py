@@ -47,6 +47,7 @@ def test_single_failure_dp2(key: str) -> None:
     """The DP2 promise: detected and alarmed within 2 s (of the failure becoming observable), position within
     2 m, heading within 3 deg, no refused step, no STANDBY."""
     fig = _run(key)
+    assert fig["healthy_model_err_deg"] < 1e-6  # the healthy-drive replica is the plant before the fault
     assert fig["detect_obs_s"] <= 2.0
     assert fig["pos_max_m"] <= 2.0 and fig["psi_max_deg"] <= 3.0
     assert not fig["ctrl_reject"] and not fig["standby"]

@@ -184,7 +184,16 @@ def test_wave_filter_estimate_and_thrust_wave_content(raw: dict[str, float], var
     # the LF estimate against the true LF pose (95 %), under 0.3 m / 0.3 deg of waves and 0.2 m / 0.05 deg of
     # noise; measured 0.26 m / 0.18 deg (docs/nav.md)
     assert s["est_pos95_m"] < 0.35 and s["est_hdg95_deg"] < 0.25
-    # station kept (true LF pose): measured 0.79 m / 0.54 deg (double), the raw-fed law leaves station
-    assert s["pos95_m"] < 1.0 and s["hdg95_deg"] < 1.2
-    # the wave-frequency content of the thrust command against the raw-fed law: measured 0.18 (double)
-    assert s["wf_power"] < 0.3 * raw["wf_power"]
+    # station kept (true LF pose) and the wave-frequency content of the thrust command against the raw-fed law,
+    # over eight sensor-noise seeds: one seed's figures scatter too far to assert on (the ratio 0.10-0.68 over
+    # seeds 7-14 with the allocator solved to convergence, mean 0.35 / 0.36 double / float; heading up to
+    # 1.9 deg). Measured with the shipped cap of 3 iterations (D-ALLOC-7): position p95 at most 0.87 / 0.91 m,
+    # heading p95 mean 0.78 / 0.66 deg, ratio mean 0.22 / 0.30, at most 0.28 / 0.44.
+    runs = [s] + [summary(run("WAVE_FILTER", variant, seed=seed)) for seed in range(8, 15)]
+    ratio = [x["wf_power"] / raw["wf_power"] for x in runs]
+    print(f"over seeds 7-14: position p95 max {max(x['pos95_m'] for x in runs):.3f} m, heading p95 mean "
+          f"{np.mean([x['hdg95_deg'] for x in runs]):.3f} deg, wave-band ratio mean {np.mean(ratio):.3f} max "
+          f"{max(ratio):.3f}")
+    assert max(x["pos95_m"] for x in runs) < 1.0
+    assert np.mean([x["hdg95_deg"] for x in runs]) < 1.0
+    assert np.mean(ratio) < 0.4 and max(ratio) < 0.7

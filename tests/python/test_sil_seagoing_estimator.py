@@ -116,14 +116,22 @@ def test_dropout_raises_the_stale_flag_at_its_age_and_recovers_without_a_jump():
 
 
 def test_a_50_m_jump_is_not_followed():
+    """A 50 m jump for 10 s is refused: the ship does what it does when the same 10 s of fixes are missing (the
+    counterfactual: the same seed and sea with a 10 s dropout instead; dead reckoning over the gap moves it
+    against the run with every fix by up to 0.7 m), never what following 50 m would do. Measured: the two runs'
+    trajectories are identical. At 60 s the ship is still closing in, 2.4 m off."""
     need_estimator()
+    over = {"duration_s": 120.0}
     r = sim.run(load_scenario("seagoing-hs25-jump-est", {
-        "duration_s": 120.0, "sensors.gnss.jumps": [{"t_s": 60.0, "duration_s": 10.0, "offset_m": [50.0, 0.0]}]}))
-    e = r.error()
-    rad = np.hypot(e[:, 0], e[:, 1])
-    assert rad[r.t >= 60.0].max() < 2.0
+        **over, "sensors.gnss.jumps": [{"t_s": 60.0, "duration_s": 10.0, "offset_m": [50.0, 0.0]}]}))
+    r0 = sim.run(load_scenario("seagoing-hs25-jump-est", {
+        **over, "sensors.gnss.jumps": [], "sensors.gnss.dropouts": [[60.0, 70.0]]}))
+    after = r.t >= 60.0
+    rad = np.hypot(*r.error()[:, :2].T)
+    rad0 = np.hypot(*r0.error()[:, :2].T)
+    assert np.abs(rad - rad0)[after].max() < 0.05
     hat_err = np.hypot(*(r.out["eta_hat"][:, :2] - r.eta[:, :2]).T)
-    assert hat_err[r.t >= 60.0].max() < 5.0
+    assert hat_err[after].max() < 5.0
 
 
 def test_ideal_sensors_in_wave_filter_mode_flag_every_sample():

@@ -110,12 +110,18 @@ def default_ctrl_cfg(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
 
 # ---- the paper's scenarios ------------------------------------------------------------------------------------
 
-def scenario_case(name: str, duration_s: float | None, probe_every: int) -> Case:
-    """Run a scenario in the SIL (float32 core) and turn its per-step inputs and outputs into a case."""
+def scenario_case(name: str, duration_s: float | None, probe_every: int, max_iter: int | None = None) -> Case:
+    """Run a scenario in the SIL (float32 core) and turn its per-step inputs and outputs into a case.
+
+    max_iter: the allocator's iteration cap for the run (None: the scenario's own). The WCET campaign gives the
+    reference configuration's cap, so that the paper's scenarios, which solve to convergence (max_iter = 24),
+    are measured as the shipped firmware runs them (D-ALLOC-7)."""
     from holdfast_sil import scenario, sim
 
-    over = {"duration_s": duration_s} if duration_s else None
-    scn = scenario.load_scenario(name, over)
+    over: dict[str, Any] = {"duration_s": duration_s} if duration_s else {}
+    if max_iter is not None:
+        over["config.alloc.max_iter"] = int(max_iter)
+    scn = scenario.load_scenario(name, over or None)
     res = sim.run(scn, variant="float")
     n = len(scn.specs)
     ins = res.info["inputs"]

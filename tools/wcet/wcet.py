@@ -401,13 +401,15 @@ def main() -> int:
     print(f"wcet: replaying on {', '.join(a.targets)} (QEMU -icount shift={a.shift})")
     # the paper's scenarios; with --alloc-variants also holdfast's allocator variants (thrust bias, reversible
     # thrusters: D-ALLOC-9, -10), whose free QP sets are larger (docs/allocation.md section 12)
-    for name in (*scenario.PAPER_SCENARIOS, *(ALLOC_VARIANTS if a.alloc_variants else ()), *a.scenario):
-        c.replay_case(inputs.scenario_case(name, dur, probe_every=25))
+    # every set runs the reference configuration's allocator cap (D-ALLOC-7), the paper's scenarios too (their
+    # files solve to convergence; the bound below is the shipped firmware's)
     cfg = inputs.default_ctrl_cfg()
+    for name in (*scenario.PAPER_SCENARIOS, *(ALLOC_VARIANTS if a.alloc_variants else ()), *a.scenario):
+        c.replay_case(inputs.scenario_case(name, dur, probe_every=25, max_iter=int(cfg["alloc"]["max_iter"])))
     for case in (inputs.case_large_errors(cfg), inputs.case_reversal(cfg), inputs.case_thruster_failure(cfg),
                  inputs.case_calm_then_kick(cfg), inputs.case_rejected(cfg),
                  inputs.case_random(cfg, n_episodes=20 if a.quick else 60, n_steps=30, seed=a.seed),
-                 inputs.case_alloc_cap({}, 2), inputs.case_alloc_cap({}, 4)):
+                 inputs.case_alloc_cap({}, 1), inputs.case_alloc_cap({}, 2)):
         c.replay_case(case)
     srch = search(c, cfg, rounds=2 if a.quick else 4, n_mut=10 if a.quick else 25,
                   n_proxy=200 if a.quick else 1000, seed=a.seed)
