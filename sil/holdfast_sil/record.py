@@ -3,16 +3,16 @@
 ``holdfast-sil run SCENARIO --record PATH`` writes one; ``tools/wcet`` replays it in QEMU on the real
 ``dp_ctrl_step`` of the cross build, checks the outputs against the host float32 build and counts instructions.
 
-File format, version 1 (little-endian, every field 4-byte aligned)::
+File format, version 2 (little-endian, every field 4-byte aligned; version 1 had no measurement fields)::
 
     header, 32 bytes
       0  8s   magic  b"HFREC1\\r\\n"
-      8  u16  version = 1
+      8  u16  version = 2
      10  u16  n_thr (1..DP_N_THR_MAX): the thrusters the record carries
      12  u16  real_bytes = 4 (reals are IEEE-754 float32)
      14  u16  source: which core produced the recorded outputs (0 float32, 1 double, 0xFFFF unknown)
      16  u32  cfg_len: 0 (replay with dp_ctrl_default_cfg) or sizeof(dp_ctrl_cfg_t) of the float32 build
-     20  u32  rec_bytes = 128 + 16 n_thr
+     20  u32  rec_bytes = 140 + 16 n_thr
      24  u32  state_words: 0, or the number of state words after each SYNC record (tools/wcet/state.py)
      28  4x   reserved (zero)
     configuration: cfg_len bytes, the raw float32 dp_ctrl_cfg_t (host and target layouts are checked equal by
@@ -23,7 +23,8 @@ File format, version 1 (little-endian, every field 4-byte aligned)::
                           bound probe of the replay), 5 SYNC (a STEP from the state that follows the record:
                           state_words u32, the host's controller state before the step; conformance checks)
       inputs   f32 eta[3], nu[3], eta_d[3], eta_d_dot[3], eta_d_ddot[3], f_fb_N[n], alpha_fb_rad[n];
-               u32 avail_mask
+               u32 avail_mask; u32 meas_flags, f32 pos_lag_s, f32 hdg_lag_s (dp_ctrl_in_t: which measurements
+               are fresh samples and their ages, read in WAVE_FILTER mode only)
       outputs  i32 status (-128 = not recorded), u32 flags, u32 alloc_iter,
                f32 f_cmd_N[n], alpha_cmd_rad[n], tau_c[3], d_hat[3], chi[3], s_v[3]
 
@@ -44,7 +45,7 @@ from . import config as cfgmod
 from .link import load_core, struct_dtype
 
 MAGIC = b"HFREC1\r\n"
-VERSION = 1
+VERSION = 2
 HEADER = struct.Struct("<8sHHHHIII4x")
 KIND_STEP = 1
 KIND_RESET = 2
@@ -60,6 +61,7 @@ N_THR_MAX = 8
 
 _IN_VEC = ("eta", "nu", "eta_d", "eta_d_dot", "eta_d_ddot")
 _OUT_VEC = ("tau_c", "d_hat", "chi", "s_v")
+_IN_MEAS = ("meas_flags", "pos_lag_s", "hdg_lag_s")
 
 
 class RecordingError(ValueError):
@@ -67,18 +69,19 @@ class RecordingError(ValueError):
 
 
 def record_dtype(n_thr: int) -> np.dtype:
-    """numpy dtype of one record (exactly rec_bytes = 128 + 16 n_thr, no padding)."""
+    """numpy dtype of one record (exactly rec_bytes = 140 + 16 n_thr, no padding)."""
     if not 1 <= n_thr <= N_THR_MAX:
         raise RecordingError(f"n_thr = {n_thr}: expected 1..{N_THR_MAX}")
     n = n_thr
     fields: list[tuple[str, Any] | tuple[str, Any, Any]] = [("kind", "<u4")]
     fields += [(name, "<f4", (3,)) for name in _IN_VEC]
     fields += [("f_fb_N", "<f4", (n,)), ("alpha_fb_rad", "<f4", (n,)), ("avail_mask", "<u4"),
+               ("meas_flags", "<u4"), ("pos_lag_s", "<f4"), ("hdg_lag_s", "<f4"),
                ("status", "<i4"), ("flags", "<u4"), ("alloc_iter", "<u4"),
                ("f_cmd_N", "<f4", (n,)), ("alpha_cmd_rad", "<f4", (n,))]
     fields += [(name, "<f4", (3,)) for name in _OUT_VEC]
     dt = np.dtype(fields)
-    assert dt.itemsize == 128 + 16 * n
+    assert dt.itemsize == 140 + 16 * n
     return dt
 
 
@@ -243,6 +246,8 @@ class Recorder:
         rows["f_fb_N"] = ins["f_fb_N"][:, :n]
         rows["alpha_fb_rad"] = ins["alpha_fb_rad"][:, :n]
         rows["avail_mask"] = ins["avail_mask"]
+        for name in _IN_MEAS:
+            rows[name] = ins[name]
         has_out = np.array([p[2] is not None for p in self._pending])
         if has_out.any():
             dout = self._layouts["out"]
@@ -344,4 +349,7 @@ def fill_cffi_in(rec: np.void, ffi_in: Any, n_thr: int) -> None:
         ffi_in.f_fb_N[i] = float(rec["f_fb_N"][i]) if i < n_thr else 0.0
         ffi_in.alpha_fb_rad[i] = float(rec["alpha_fb_rad"][i]) if i < n_thr else 0.0
     ffi_in.avail_mask = int(rec["avail_mask"])
+    ffi_in.meas_flags = int(rec["meas_flags"])
+    ffi_in.pos_lag_s = float(rec["pos_lag_s"])
+    ffi_in.hdg_lag_s = float(rec["hdg_lag_s"])
 

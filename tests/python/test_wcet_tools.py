@@ -52,6 +52,10 @@ def closed_loop(core, n_steps: int, recorder: rec.Recorder | None, seed: int = 3
             cin.f_fb_N[i] = cout.f_cmd_N[i]
             cin.alpha_fb_rad[i] = cout.alpha_cmd_rad[i]
         cin.avail_mask = (1 << n) - 1 if k != n_steps // 2 else 0b0111
+        # the estimator's measurement fields (read in WAVE_FILTER mode only): recorded as given
+        cin.meas_flags = k % 4
+        cin.pos_lag_s = 0.2 if k % 10 == 0 else 0.0
+        cin.hdg_lag_s = 0.01 * (k % 3)
         st = lib.dp_ctrl_step(ctrl, cin, cout)
         outs.append((st, [cout.f_cmd_N[i] for i in range(n)], cout.alloc_iter))
         if recorder is not None:
@@ -73,11 +77,16 @@ def test_recorder_round_trip(tmp_path: Path, core, variant: str) -> None:
     assert got.records["kind"][0] == rec.KIND_INIT
     steps = got.steps
     assert len(steps) == 40
-    assert steps.dtype.itemsize == 128 + 16 * 4
+    assert steps.dtype.itemsize == 140 + 16 * 4
     np.testing.assert_array_equal(steps["status"], [o[0] for o in outs])
     np.testing.assert_array_equal(steps["alloc_iter"], [o[2] for o in outs])
     np.testing.assert_allclose(steps["f_cmd_N"], np.array([o[1] for o in outs], dtype=np.float32), rtol=0)
     assert steps["avail_mask"][20] == 0b0111 and steps["avail_mask"][0] == 0b1111
+    np.testing.assert_array_equal(steps["meas_flags"], np.arange(40) % 4)
+    np.testing.assert_array_equal(steps["pos_lag_s"], np.where(np.arange(40) % 10 == 0, np.float32(0.2), 0))
+    np.testing.assert_array_equal(steps["hdg_lag_s"], (0.01 * (np.arange(40) % 3)).astype(np.float32))
+    version = int.from_bytes(path.read_bytes()[8:10], "little")
+    assert version == rec.VERSION == 2
     # the stored configuration is the float32 dp_ctrl_cfg_t the host would run with
     assert len(got.cfg) == load_core("float").ffi.sizeof("dp_ctrl_cfg_t")
 

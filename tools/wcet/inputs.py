@@ -72,9 +72,11 @@ class CaseBuilder:
 
     def step(self, eta: Any, nu: Any, eta_d: Any = (0.0, 0.0, 0.0), f_fb: Any = None, alpha_fb: Any = None,
              mask: int | None = None, eta_d_dot: Any = (0.0, 0.0, 0.0), eta_d_ddot: Any = (0.0, 0.0, 0.0),
-             probe: bool = False) -> int:
+             probe: bool = False, meas: tuple[int, float, float] = (0, 0.0, 0.0)) -> int:
+        """One step; meas = (meas_flags, pos_lag_s, hdg_lag_s), read by the core in WAVE_FILTER mode only."""
         r = rec.new_records(1, self.n_thr, rec.KIND_PROBE if probe else rec.KIND_STEP)
         r["eta"], r["nu"], r["eta_d"] = eta, nu, eta_d
+        r["meas_flags"], r["pos_lag_s"], r["hdg_lag_s"] = meas
         r["eta_d_dot"], r["eta_d_ddot"] = eta_d_dot, eta_d_ddot
         r["f_fb_N"] = self.f_last if f_fb is None else f_fb
         r["alpha_fb_rad"] = self.a_last if alpha_fb is None else alpha_fb
@@ -131,6 +133,8 @@ def scenario_case(name: str, duration_s: float | None, probe_every: int, max_ite
     rows["f_fb_N"] = ins["f_fb_N"][:, :n]
     rows["alpha_fb_rad"] = ins["alpha_fb_rad"][:, :n]
     rows["avail_mask"] = ins["avail_mask"]
+    for k in ("meas_flags", "pos_lag_s", "hdg_lag_s"):   # read by the core in WAVE_FILTER mode only
+        rows[k] = ins[k]
     rows["status"] = res.status
     for k in ("flags", "alloc_iter"):
         rows[k] = res.out[k]
@@ -309,7 +313,7 @@ def replay_prefix(b: CaseBuilder, src: Case, episode: str, upto: int,
             mutate(r)
         b.step(tuple(r["eta"]), tuple(r["nu"]), tuple(r["eta_d"]), np.array(r["f_fb_N"]),
                np.array(r["alpha_fb_rad"]), int(r["avail_mask"]), tuple(r["eta_d_dot"]), tuple(r["eta_d_ddot"]),
-               probe=last)
+               probe=last, meas=(int(r["meas_flags"]), float(r["pos_lag_s"]), float(r["hdg_lag_s"])))
 
 
 def mutator(rng: np.random.Generator, cfg: dict[str, Any], n_thr: int) -> Callable[[np.ndarray], None]:

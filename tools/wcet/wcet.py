@@ -3,7 +3,8 @@
 
     wcet.py --cross-dir build/cross --out build/wcet --budget tools/wcet/budget.toml [--quick] [--shift 10]
 
-1. input sets: the paper's scenarios run in the SIL (float32 core) and recorded; adversarial cases (largest
+1. input sets: the paper's scenarios and the at-sea scenarios through the estimator (AT_SEA) run in the SIL
+   (float32 core, the reference configuration's allocator cap) and recorded; adversarial cases (largest
    errors, reversals, failed thrusters, calm-then-kick, rejected NaN/Inf/out-of-range inputs, random episodes,
    a lowered allocator cap that is really hit);
 2. each set is replayed on the real dp_ctrl_step of the cross build in QEMU (firmware/port/cortex-m/replay_main.c)
@@ -372,6 +373,9 @@ def markdown(rep: dict[str, Any]) -> str:
 
 #: holdfast scenarios beyond the paper's whose allocator path differs (D-ALLOC-9 bias terms, D-ALLOC-10 kinds)
 ALLOC_VARIANTS = ("case2-ftc-ado-ads-kchi-half-bias", "case2-ftc-ado-ads-kchi-half-rev")
+#: the at-sea configuration in the budgeted set: realistic sensors through the core's estimator (WAVE_FILTER mode;
+#: the recordings carry meas_flags and the sample lags); its QPs meet heavier active-set iterations than the paper's
+AT_SEA = ("seagoing-hs25-est", "seagoing-hs40-est")
 
 
 def main() -> int:
@@ -404,7 +408,7 @@ def main() -> int:
     # every set runs the reference configuration's allocator cap (D-ALLOC-7), the paper's scenarios too (their
     # files solve to convergence; the bound below is the shipped firmware's)
     cfg = inputs.default_ctrl_cfg()
-    for name in (*scenario.PAPER_SCENARIOS, *(ALLOC_VARIANTS if a.alloc_variants else ()), *a.scenario):
+    for name in (*scenario.PAPER_SCENARIOS, *AT_SEA, *(ALLOC_VARIANTS if a.alloc_variants else ()), *a.scenario):
         c.replay_case(inputs.scenario_case(name, dur, probe_every=25, max_iter=int(cfg["alloc"]["max_iter"])))
     for case in (inputs.case_large_errors(cfg), inputs.case_reversal(cfg), inputs.case_thruster_failure(cfg),
                  inputs.case_calm_then_kick(cfg), inputs.case_rejected(cfg),

@@ -39,7 +39,7 @@
 
 #define REC_MAGIC "HFREC1\r\n"
 #define RPL_MAGIC "HFRPL1\r\n"
-#define REC_VERSION 1u
+#define REC_VERSION 2u
 #define RPL_VERSION 2u
 #define REC_HDR_BYTES 32u
 
@@ -62,8 +62,9 @@ dp_status_t dp_ctrl_step_phased(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl
 #define PAINT_BYTES 6144u
 #define PAINT_WORD 0xA5C3A5C3u
 
-/* Record: kind, 15 setpoint/nav reals, f_fb[n], alpha_fb[n], avail_mask, then the recorded outputs. */
-#define REC_IN_WORDS(n) (17u + 2u * (n))
+/* Record: kind, 15 setpoint/nav reals, f_fb[n], alpha_fb[n], avail_mask, meas_flags, pos_lag_s, hdg_lag_s, then
+ * the recorded outputs (sil/holdfast_sil/record.py, version 2). */
+#define REC_IN_WORDS(n) (20u + 2u * (n))
 #define REC_OUT_WORDS(n) (3u + 2u * (n) + 12u)
 #define REC_WORDS(n) (REC_IN_WORDS(n) + REC_OUT_WORDS(n))
 /* Replay record: kind, status, flags, alloc_iter, outputs (2n + 12), step ticks, stack bytes, N_PH phases. */
@@ -198,6 +199,9 @@ static void decode_inputs(const uint32_t *w, uint32_t n, dp_ctrl_in_t *in)
         in->alpha_fb_rad[i] = word_real(w[16u + n + i]);
     }
     in->avail_mask = w[16u + 2u * n];
+    in->meas_flags = w[17u + 2u * n];
+    in->pos_lag_s = word_real(w[18u + 2u * n]);
+    in->hdg_lag_s = word_real(w[19u + 2u * n]);
 }
 
 /* ---- measurement --------------------------------------------------------------------------------------------- */
@@ -347,7 +351,7 @@ int main(void)
     }
     if ((read_exact(ifd, hdr, REC_HDR_BYTES) != 1) || (memcmp(hdr, REC_MAGIC, 8u) != 0) ||
         (rd_u16(&hdr[8]) != REC_VERSION) || (rd_u16(&hdr[12]) != 4u)) {
-        fail(4, "not a version-1 float32 recording");
+        fail(4, "not a version-2 float32 recording");
     }
     n = rd_u16(&hdr[10]);
     cfg_len = rd_u32(&hdr[16]);
