@@ -185,7 +185,7 @@ def test_wave_filter_estimate_and_thrust_wave_content(raw: dict[str, float], var
     # noise; measured 0.26 m / 0.18 deg (docs/nav.md)
     assert s["est_pos95_m"] < 0.35 and s["est_hdg95_deg"] < 0.25
     # station kept (true LF pose) and the wave-frequency content of the thrust command against the raw-fed law,
-    # over eight sensor-noise seeds: one seed's figures scatter too far to assert on (the ratio 0.10-0.68 over
+    # over eight sensor-noise seeds: one seed's figures scatter too far to assert on (the ratio 0.18-0.68 over
     # seeds 7-14 with the allocator solved to convergence, mean 0.35 / 0.36 double / float; heading up to
     # 1.9 deg). Measured with the shipped cap of 3 iterations (D-ALLOC-7): position p95 at most 0.87 / 0.91 m,
     # heading p95 mean 0.78 / 0.66 deg, ratio mean 0.22 / 0.30, at most 0.28 / 0.44.
