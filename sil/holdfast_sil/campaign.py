@@ -26,6 +26,8 @@ from typing import Any
 import numpy as np
 
 from . import scenario, sim
+from .angles import wrap_pi
+from .thrusters import Thrusters
 from .transport import WireFault, WireLink, WirePlan
 from .transport.world import RefBias
 
@@ -180,7 +182,6 @@ def _healthy_azimuth(res: Any, i: int, t_fault: float, lead_s: float = 20.0) -> 
     physics sub-steps) fed the run's commands from lead_s before the fault on. Returns the azimuth per control
     period (the actual one before that start) and, as a check of the replica, its largest difference from the
     actual azimuth before the fault, deg (0 to round-off: the drive was healthy then)."""
-    from .thrusters import Thrusters
     scn = res.scenario
     t = res.t
     k0 = int(np.searchsorted(t, max(t_fault - lead_s, 0.0) - 1e-9))
@@ -194,7 +195,7 @@ def _healthy_azimuth(res: Any, i: int, t_fault: float, lead_s: float = 20.0) -> 
             drive.step(h, [float(cmd_f[k])], [float(cmd_a[k])])
         a_h[k + 1] = drive.alpha[0]
     pre = (t >= t[k0]) & (t < t_fault - 1e-9)
-    d = np.abs((a_h[pre] - res.alpha_act[pre, i] + np.pi) % (2 * np.pi) - np.pi)
+    d = np.abs(wrap_pi(a_h[pre] - res.alpha_act[pre, i]))
     return a_h, float(np.degrees(d.max())) if d.size else 0.0
 
 
@@ -270,7 +271,7 @@ def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
             if fl["kind"] == "stuck_azimuth":
                 a_h, pre_err = _healthy_azimuth(res, i, t_fault)
                 healthy_err = max(healthy_err, pre_err)
-                a_err = np.abs((a_h - res.alpha_act[:, i] + np.pi) % (2 * np.pi) - np.pi)
+                a_err = np.abs(wrap_pi(a_h - res.alpha_act[:, i]))
                 obs |= m & (np.degrees(a_err) > OBS_A_DEG)
             else:
                 obs |= np.abs(f_cmd[:, i] - res.f_act[:, i]) > OBS_F_N
