@@ -263,14 +263,14 @@ def run_row(r: Row, t_fault: float = 300.0, after_s: float | None = None,
     # past the stuck azimuth at 10 deg/s made it "observable" for one period while a healthy drive, 0.5 s behind,
     # would have been 5 deg off too.)
     t_obs = t_fault
-    healthy_err = 0.0
+    healthy_err: float | None = None   # only a stuck azimuth has a healthy-drive replica
     if r.thr_faults:
         obs = np.zeros(res.t.shape, dtype=bool)
         for fl in r.thr_faults:
             i = int(fl["thruster"])
             if fl["kind"] == "stuck_azimuth":
                 a_h, pre_err = _healthy_azimuth(res, i, t_fault)
-                healthy_err = max(healthy_err, pre_err)
+                healthy_err = pre_err if healthy_err is None else max(healthy_err, pre_err)
                 a_err = np.abs(wrap_pi(a_h - res.alpha_act[:, i]))
                 obs |= m & (np.degrees(a_err) > OBS_A_DEG)
             else:

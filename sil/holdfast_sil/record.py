@@ -61,7 +61,8 @@ N_THR_MAX = 8
 
 _IN_VEC = ("eta", "nu", "eta_d", "eta_d_dot", "eta_d_ddot")
 _OUT_VEC = ("tau_c", "d_hat", "chi", "s_v")
-_IN_MEAS = ("meas_flags", "pos_lag_s", "hdg_lag_s")
+#: the estimator's measurement fields of dp_ctrl_in_t (read by the core in WAVE_FILTER mode only)
+IN_MEAS = ("meas_flags", "pos_lag_s", "hdg_lag_s")
 
 
 class RecordingError(ValueError):
@@ -246,7 +247,7 @@ class Recorder:
         rows["f_fb_N"] = ins["f_fb_N"][:, :n]
         rows["alpha_fb_rad"] = ins["alpha_fb_rad"][:, :n]
         rows["avail_mask"] = ins["avail_mask"]
-        for name in _IN_MEAS:
+        for name in IN_MEAS:
             rows[name] = ins[name]
         has_out = np.array([p[2] is not None for p in self._pending])
         if has_out.any():

@@ -13,6 +13,7 @@ from alloc_support import (
     DP_ERR_INVAL,
     DP_ERR_NANINF,
     DP_OK,
+    FLAG_CAP,
     FLAG_NO_THR,
     ITER_MAX,
     N_THR_MAX,
@@ -206,7 +207,7 @@ def test_reference_demand_met_and_counters(core: ModuleType, cap: str) -> None:
     np.testing.assert_allclose(s.residual, np.array(tau) - s.tau_achieved, rtol=1e-5, atol=1e-6 * 65e3)
     cut = [k for k, x in enumerate(steps) if not x.converged]
     assert all(x.iterations <= d["max_iter"] for x in steps)
-    assert all((x.flags & 1) == (0 if x.converged else 1) for x in steps)  # DP_ALLOC_FLAG_CAP on a cut solve
+    assert all(bool(x.flags & FLAG_CAP) == (not x.converged) for x in steps)  # a cut solve is flagged
     assert a.n_calls == 300 and a.n_cap_hits == len(cut) and a.iter_max_seen >= 1
     if cap == "converge":
         assert not cut

@@ -47,11 +47,20 @@ def test_single_failure_dp2(key: str) -> None:
     """The DP2 promise: detected and alarmed within 2 s (of the failure becoming observable), position within
     2 m, heading within 3 deg, no refused step, no STANDBY."""
     fig = _run(key)
-    assert fig["healthy_model_err_deg"] < 1e-6  # the healthy-drive replica is the plant before the fault
     assert fig["detect_obs_s"] <= 2.0
     assert fig["pos_max_m"] <= 2.0 and fig["psi_max_deg"] <= 3.0
     assert not fig["ctrl_reject"] and not fig["standby"]
     assert campaign.dp2_ok(fig)
+
+
+def test_stuck_azimuth_is_observed_against_a_healthy_drive() -> None:
+    """The stuck azimuth's "observable" is measured against a replica of a healthy drive fed the same commands
+    (campaign._healthy_azimuth): the replica is the plant before the fault to round-off, and after it the stuck
+    drive departs from it by the observability threshold within the row's window."""
+    fig = _run("azimuth_stuck")
+    assert fig["healthy_model_err_deg"] is not None and fig["healthy_model_err_deg"] < 1e-6
+    assert 0.0 < fig["observable_s"] < fig["after_s"]
+    assert _run("fwd1_silent")["healthy_model_err_deg"] is None  # a thrust fault is observed in its thrust
 
 
 def test_thruster_faults_excluded_and_named() -> None:

@@ -133,7 +133,7 @@ def scenario_case(name: str, duration_s: float | None, probe_every: int, max_ite
     rows["f_fb_N"] = ins["f_fb_N"][:, :n]
     rows["alpha_fb_rad"] = ins["alpha_fb_rad"][:, :n]
     rows["avail_mask"] = ins["avail_mask"]
-    for k in ("meas_flags", "pos_lag_s", "hdg_lag_s"):   # read by the core in WAVE_FILTER mode only
+    for k in rec.IN_MEAS:
         rows[k] = ins[k]
     rows["status"] = res.status
     for k in ("flags", "alloc_iter"):
