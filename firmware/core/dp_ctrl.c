@@ -590,8 +590,9 @@ dp_status_t dp_ctrl_step(dp_ctrl_t *self, const dp_ctrl_in_t *in, dp_ctrl_out_t 
     /* 6. state updates: observer (eqs. 7, 16), ADS (eq. 29), law integrals (eqs. 32, 47; PID z) */
     DP_PHASE_MARK(DP_PHASE_UPDATE);
     {
-        /* a module that refuses its update (non-finite internal signal) holds its state: flag and count it */
-        int upd_ok = (dp_obs_update(&self->obs, nu, tau_T, self->dt_s) == DP_OK);
+        /* a module that refuses its update (non-finite internal signal) holds its state: flag and count it;
+           the observer steps from the output of step 3 (same nu, no state change since: eq. 8 once) */
+        int upd_ok = (dp_obs_update_out(&self->obs, nu, lin.s_do, lin.d_hat, tau_T, self->dt_s) == DP_OK);
         if (use_ads) {
             upd_ok &= (dp_ads_update(&self->ads, tau_T, sig.tau_c, self->dt_s) == DP_OK);
         }

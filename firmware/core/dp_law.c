@@ -352,6 +352,7 @@ static void law_pid(const dp_law_t *self, const dp_law_in_t *in, dp_real_t c, dp
     dp_vzero(sig->phi_dot);
     dp_vzero(sig->theta);
     dp_vzero(sig->e_v_dot);
+    dp_vzero(sig->sg_e_v);
     dp_vcopy(sig->s_v, self->pid_z);
     for (i = 0; i < DP_DOF; ++i) {
         /* p = Kp e + Ki z   (earth frame) */
@@ -484,6 +485,7 @@ void dp_law_compute(const dp_law_t *self, const dp_law_in_t *in, dp_law_signals_
                           s_do[i];
         }
         dp_vzero(sig->theta);
+        dp_vzero(sig->sg_e_v);
         sig->theta_reg = 0;
         /* tau_c = D nu + M phi_dot + tau_s - d_hat                                           (eq. 47) */
         dp_mat3_mul_vec(Mtmp, mdl->M, sig->phi_dot);
@@ -513,8 +515,8 @@ void dp_law_compute(const dp_law_t *self, const dp_law_in_t *in, dp_law_signals_
         q = dp_vdot(sig->e_eta, Je_v);
         /* tau_1 = D nu - d_hat + M [phi_dot - lambda sgn^rho(e_v_tilde) - K_chi atan(chi)] - Theta q  (eq. 34) */
         for (i = 0; i < DP_DOF; ++i) {
-            tmp[i] = sig->phi_dot[i] - cfg->lambda[i] * dp_sgnr(sig->e_v_tilde[i], cfg->rho) -
-                     in->K_chi[i] * DP_ATAN(chi_eff[i]);
+            sig->sg_e_v[i] = dp_sgnr(sig->e_v_tilde[i], cfg->rho);
+            tmp[i] = sig->phi_dot[i] - cfg->lambda[i] * sig->sg_e_v[i] - in->K_chi[i] * DP_ATAN(chi_eff[i]);
         }
         dp_mat3_mul_vec(Mtmp, mdl->M, tmp);
         for (i = 0; i < DP_DOF; ++i) {
@@ -541,7 +543,7 @@ static int law_integrate(dp_real_t *x, dp_real_t f, dp_real_t dt_s, dp_real_t m)
 
 /*
  * Advance the states from the signals of this sample (forward Euler):
- *   FTC/SFTC: I_{k+1} = I_k + dt sgn^rho(e_v_tilde)                                          (eq. 32)
+ *   FTC/SFTC: I_{k+1} = I_k + dt sgn^rho(e_v_tilde)  (sig->sg_e_v, from dp_law_compute)       (eq. 32)
  *   NITSM:    tau_s_{k+1} = tau_s_k + dt M [-+k1 sigma - k2 sgn(sigma) - k3 (e_v_dot + k4 e_v) - k4 e_v_dot]
  *             J_{k+1} = J_k + dt (e_v_dot + k4 e_v)                                            (eq. 47)
  *   PID:      z_{k+1} = z_k + dt e_k, z_i held where bit i of sig->int_hold is set      (D-LAW-6)
@@ -549,7 +551,7 @@ static int law_integrate(dp_real_t *x, dp_real_t f, dp_real_t dt_s, dp_real_t m)
  * Clamps: integrals (PID z included) to +-int_max, tau_s to +-tau_max (D-NITSM-2), counted once per step in
  * n_int_clamped.
  * Counts the sig flags. Rejected (nothing changes, n_rejected counted): NULL sig, dt_s not in (0, +inf), a
- * non-finite signal used here. Cost: 3 pow (FTC/SFTC), one 3x3 mat-vec (NITSM).
+ * non-finite signal used here. Cost: no pow (FTC/SFTC integrate sig->sg_e_v), one 3x3 mat-vec (NITSM).
  */
 dp_status_t dp_law_update(dp_law_t *self, const dp_law_signals_t *sig, dp_real_t dt_s)
 {
@@ -567,6 +569,7 @@ dp_status_t dp_law_update(dp_law_t *self, const dp_law_signals_t *sig, dp_real_t
     if (!dp_all_finite(sig->phi, DP_DOF) || !dp_all_finite(sig->phi_dot, DP_DOF) ||
         !dp_all_finite(sig->e_v, DP_DOF) || !dp_all_finite(sig->e_v_tilde, DP_DOF) ||
         !dp_all_finite(sig->s_v, DP_DOF) || !dp_all_finite(sig->e_v_dot, DP_DOF) ||
+        !dp_all_finite(sig->sg_e_v, DP_DOF) ||
         (self->cfg.kind == DP_LAW_PID && !dp_all_finite(sig->e_eta, DP_DOF))) {
         dp_count(&self->n_rejected);
         return DP_ERR_NANINF;
@@ -598,7 +601,7 @@ dp_status_t dp_law_update(dp_law_t *self, const dp_law_signals_t *sig, dp_real_t
     } else {
         for (i = 0; i < DP_DOF; ++i) {
             /* int_0^t sgn^rho(e_v_tilde)                                                          (eq. 32) */
-            clamped |= law_integrate(&self->int_sgn[i], dp_sgnr(sig->e_v_tilde[i], cfg->rho), dt_s, cfg->int_max[i]);
+            clamped |= law_integrate(&self->int_sgn[i], sig->sg_e_v[i], dt_s, cfg->int_max[i]);
         }
     }
     if (cfg->phidot_mode == DP_PHIDOT_DIFF) {

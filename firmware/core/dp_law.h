@@ -128,6 +128,7 @@ typedef struct {
     dp_vec3_t tau1;      /**< eq. 34 tau_1 (NITSM: D nu + M phi_dot - d_hat; PID: -g_ff R^T b_hat) */
     dp_vec3_t tau_c;     /**< commanded generalised force after the safety clamp, N, N, N m */
     dp_vec3_t e_v_dot;   /**< NITSM only: model estimate of e_v_dot */
+    dp_vec3_t sg_e_v;    /**< FTC/SFTC: sgn^rho(e_v_tilde), eq. 32's integrand (dp_law_update integrates it) */
     int tau_clamped;     /**< 1 if the safety clamp acted on any axis */
     int theta_reg;       /**< 1 if the Theta regularisation changed any element */
     int phidot_reg;      /**< 1 if the phi_dot floor (or the PRINTED saturation) acted on any axis */

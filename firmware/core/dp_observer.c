@@ -155,6 +155,21 @@ dp_status_t dp_obs_update(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t ta
 {
     dp_vec3_t s_do;
     dp_vec3_t d_hat;
+
+    if ((self == NULL) || (nu == NULL)) {
+        return DP_ERR_INVAL;
+    }
+    if (self->cfg.kind == DP_OBS_NONE) {
+        return DP_OK;
+    }
+    dp_obs_output(self, nu, s_do, d_hat);
+    return dp_obs_update_out(self, nu, s_do, d_hat, tau_T, dt_s);
+}
+
+/* dp_obs_update's step from this sample's output (eq. 7 second line, eq. 16); the checks are dp_obs_update's. */
+dp_status_t dp_obs_update_out(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t s_do, const dp_vec3_t d_hat,
+                              const dp_vec3_t tau_T, dp_real_t dt_s)
+{
     dp_vec3_t rhs;
     dp_vec3_t Dnu;
     dp_vec3_t xi_dot;
@@ -169,15 +184,16 @@ dp_status_t dp_obs_update(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t ta
     if (self->cfg.kind == DP_OBS_NONE) {
         return DP_OK;
     }
-    if (!dp_isfinite(dt_s) || !(dt_s > DP_R(0.0))) {
+    if ((nu == NULL) || (s_do == NULL) || (d_hat == NULL) || (tau_T == NULL) || !dp_isfinite(dt_s) ||
+        !(dt_s > DP_R(0.0))) {
         dp_count(&self->n_rejected);
         return DP_ERR_INVAL;
     }
-    if (!dp_all_finite(nu, DP_DOF) || !dp_all_finite(tau_T, DP_DOF)) {
+    if (!dp_all_finite(nu, DP_DOF) || !dp_all_finite(tau_T, DP_DOF) || !dp_all_finite(s_do, DP_DOF) ||
+        !dp_all_finite(d_hat, DP_DOF)) {
         dp_count(&self->n_rejected);
         return DP_ERR_NANINF;
     }
-    dp_obs_output(self, nu, s_do, d_hat);
 
     /* M xi_dot = -L o sgn(s_do) - eps0 sgn^r(s_do) + tau_T - D nu = d_hat + tau_T - D nu      (eq. 7) */
     dp_mat3_mul_vec(Dnu, self->model->D, nu);

@@ -89,4 +89,13 @@ void dp_obs_output(const dp_obs_t *self, const dp_vec3_t nu, dp_vec3_t s_do, dp_
  */
 dp_status_t dp_obs_update(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t tau_T, dp_real_t dt_s);
 
+/**
+ * dp_obs_update with this sample's output given: s_do and d_hat are what dp_obs_output(self, nu, ...) returned
+ * at this sample, with no state change in between (the controller's order: output, law, update). The same
+ * result as dp_obs_update, bit for bit, without evaluating eq. (8) twice. Cost: three 3x3 mat-vec, no pow.
+ * @return as dp_obs_update; DP_ERR_INVAL also for a NULL s_do or d_hat, DP_ERR_NANINF for a non-finite one.
+ */
+dp_status_t dp_obs_update_out(dp_obs_t *self, const dp_vec3_t nu, const dp_vec3_t s_do, const dp_vec3_t d_hat,
+                              const dp_vec3_t tau_T, dp_real_t dt_s);
+
 #endif /* DP_OBSERVER_H */
