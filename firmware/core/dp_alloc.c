@@ -577,19 +577,19 @@ dp_status_t dp_alloc_reset(dp_alloc_t *self, const dp_real_t *f0_N, const dp_rea
 }
 
 /*
- * cos and sin of angle a for thruster i: the values kept by the last solve when a is exactly the angle they
- * belong to (alpha0 of an unpinned or unmoved thruster: saves two libm calls each), else computed. Bitwise the
- * same result either way.
+ * The kept cos and sin of thruster i (trig_alpha_rad, cos_alpha, sin_alpha: one angle and its two values) made
+ * those of angle a: unchanged when a is exactly the kept angle, else computed. The keep is a memo, so every
+ * value read from it is bitwise what DP_COS, DP_SIN give. It saves two libm calls where the same angle comes
+ * twice: alpha0 (the last command) in build_qp, a pinned azimuth's alpha0 + dalpha from build_qp to the
+ * command, an azimuth the solve left where it was.
  */
-static void al_cos_sin(const dp_alloc_t *self, uint8_t i, dp_real_t a, dp_real_t *c, dp_real_t *s)
+static void al_trig(dp_alloc_t *self, uint8_t i, dp_real_t a)
 {
     const dp_real_t k = self->trig_alpha_rad[i];
-    if ((a <= k) && (a >= k)) {
-        *c = self->cos_alpha[i];
-        *s = self->sin_alpha[i];
-    } else {
-        *c = DP_COS(a);
-        *s = DP_SIN(a);
+    if (!((a <= k) && (a >= k))) {
+        self->trig_alpha_rad[i] = a;
+        self->cos_alpha[i] = DP_COS(a);
+        self->sin_alpha[i] = DP_SIN(a);
     }
 }
 
@@ -763,7 +763,9 @@ dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_
          * a = alpha0 + dalpha for a pinned azimuth (exact), else at alpha0 (linearisation point, D-ALLOC-1).
          */
         a = pinned ? (self->alpha_prev_rad[i] + alb) : self->alpha_prev_rad[i];
-        al_cos_sin(self, i, a, &ca, &sa);
+        al_trig(self, i, a);
+        ca = self->cos_alpha[i];
+        sa = self->sin_alpha[i];
         qp->A[0][i] = ca;
         qp->A[1][i] = sa;
         qp->A[2][i] = (t->x_m * sa - t->y_m * ca) / self->cfg.l_ref_m;
@@ -1017,13 +1019,11 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
         alpha_cmd_rad[i] = av ? al_alpha_cmd(self, i, z[nt + i]) : self->alpha_prev_rad[i];
     }
     /*
-     * tau_a = B(alpha_cmd) f_cmd (eq. 43, s = 0, al_tau_cs); the cos/sin of alpha_cmd are kept: alpha_cmd is
-     * the next step's alpha0, whose thrust columns (build_qp) need exactly these values.
+     * tau_a = B(alpha_cmd) f_cmd (eq. 43, s = 0, al_tau_cs); the cos/sin of alpha_cmd are kept (al_trig): alpha_cmd
+     * is the next step's alpha0, whose thrust columns (build_qp) need exactly these values.
      */
     for (i = 0; i < nt; ++i) {
-        self->trig_alpha_rad[i] = alpha_cmd_rad[i];
-        self->cos_alpha[i] = DP_COS(alpha_cmd_rad[i]);
-        self->sin_alpha[i] = DP_SIN(alpha_cmd_rad[i]);
+        al_trig(self, i, alpha_cmd_rad[i]);
     }
     al_tau_cs(&self->cfg, f_cmd_N, self->cos_alpha, self->sin_alpha, tau_a);
     al_fill_info(info, tau_c_N, tau_a, it, res.converged, al_cost(self, z));

@@ -141,8 +141,9 @@ typedef struct {
     dp_alloc_qp_t qp;                         /**< scratch: the current QP */
     dp_qp_work_t work;                        /**< scratch: the QP solver's workspace */
     dp_real_t bext_pinv[DP_QP_N_MAX][DP_DOF]; /**< B_ext^+ (scaled), set by init: idle-thruster steering */
-    dp_real_t trig_alpha_rad[DP_N_THR_MAX];   /**< angle of the kept cos/sin: alpha0 as set by init, reset, solve */
-    dp_real_t cos_alpha[DP_N_THR_MAX];        /**< cos(trig_alpha_rad): reused by the next build_qp for alpha0 */
+    dp_real_t trig_alpha_rad[DP_N_THR_MAX];   /**< angle of the kept cos/sin (a memo: alpha0 after init, reset and
+                                                   solve; a pinned azimuth's alpha0 + dalpha after build_qp) */
+    dp_real_t cos_alpha[DP_N_THR_MAX];        /**< cos(trig_alpha_rad), reused where the same angle comes again */
     dp_real_t sin_alpha[DP_N_THR_MAX];        /**< sin(trig_alpha_rad) */
     dp_real_t alpha_ref_rad[DP_N_THR_MAX];    /**< azimuth hold reference (T_hold_s > 0), rad in [-pi, pi) */
     uint32_t n_calls;                         /**< successful solves */

@@ -34,6 +34,18 @@ DP_STATIC_ASSERT(sizeof(dp_qp_work_t) == 704u, qp_work_704_bytes_float);
  * entries 0..r, starts at r (r + 1) / 2. Row r belongs to the free variable fidx[r] (the free list's order).
  */
 
+/* dp_sat (x < lo: lo, x > hi: hi, else x; NaN passes), here so that the solver's loops need no call. */
+static dp_real_t qp_sat(dp_real_t x, dp_real_t lo, dp_real_t hi)
+{
+    if (x < lo) {
+        return lo;
+    }
+    if (x > hi) {
+        return hi;
+    }
+    return x;
+}
+
 /* Start of packed row r. */
 static unsigned qp_tri(unsigned r)
 {
@@ -78,37 +90,39 @@ static int qp_chol_append(dp_real_t *l, const uint8_t *fidx, uint8_t nf, const d
  *   a = L~_kk, b = L~_{k,k+1} (> 0: an old diagonal entry),  r = sqrt(a^2 + b^2),  c = a / r,  s = b / r,
  *   [L~_ik, L~_{i,k+1}] <- [c L~_ik + s L~_{i,k+1}, c L~_{i,k+1} - s L~_ik],   i = k..nf-2,
  * which keeps L~ L~^T (the rotation is orthogonal) and leaves L~ lower triangular with diagonal r > 0.
- * The rotations run on the old rows in place (old row i + 1 holds columns 0..i+1); the rows are then packed
- * down one place. O(nf^2): at most nf - 1 rotations of at most nf - 1 rows, no division by zero.
+ * Row by row: new row i (old row i + 1) takes rotations q..i-1 in order, then gives rotation i from its own
+ * entries (each row sees exactly the operations of the rotation-by-rotation order, so the factor is bitwise the
+ * same), and is written straight to its packed place: columns < q copied, q..i from the rotations. Old row i + 1
+ * is read after old row i (the destination) has been consumed. rc, rs: scratch for the nf - 1 rotations (the
+ * solver passes its p and v, dead at that point). O(nf^2): at most nf - 1 rotations, no division by zero.
  */
-static uint8_t qp_chol_delete(dp_real_t *l, uint8_t *fidx, uint8_t nf, uint8_t q)
+static uint8_t qp_chol_delete(dp_real_t *l, uint8_t *fidx, uint8_t nf, uint8_t q, dp_real_t *rc, dp_real_t *rs)
 {
     const unsigned m = (unsigned)nf - 1u;
     unsigned i;
     unsigned k;
-    for (k = q; k < m; ++k) {
-        dp_real_t *rk = &l[qp_tri(k + 1u)]; /* new row k = old row k + 1 */
-        const dp_real_t a = rk[k];
-        const dp_real_t b = rk[k + 1u];
-        const dp_real_t r = DP_SQRT(a * a + b * b);
-        const dp_real_t c = a / r;
-        const dp_real_t s = b / r;
-        rk[k] = r;
-        for (i = k + 1u; i < m; ++i) {
-            dp_real_t *ri = &l[qp_tri(i + 1u)];
-            const dp_real_t x = ri[k];
-            const dp_real_t y = ri[k + 1u];
-            ri[k] = c * x + s * y;
-            ri[k + 1u] = c * y - s * x;
-        }
-    }
-    /* pack: new row i (columns 0..i) <- old row i + 1; destinations precede their sources, no overlap */
     for (i = q; i < m; ++i) {
-        dp_real_t *dst = &l[qp_tri(i)];
-        const dp_real_t *src = &l[qp_tri(i + 1u)];
-        for (k = 0; k <= i; ++k) {
+        const dp_real_t *src = &l[qp_tri(i + 1u)]; /* old row i + 1 */
+        dp_real_t *dst = &l[qp_tri(i)];            /* new row i */
+        dp_real_t x;
+        dp_real_t y;
+        dp_real_t r;
+        for (k = 0; k < q; ++k) {
             dst[k] = src[k];
         }
+        /* rotations q..i-1 on columns (k, k+1); x carries column k's running value */
+        x = src[q];
+        for (k = q; k < i; ++k) {
+            y = src[k + 1u];
+            dst[k] = rc[k] * x + rs[k] * y;
+            x = rc[k] * y - rs[k] * x;
+        }
+        /* rotation i from (x, src[i + 1]) = (L~_ii, L~_{i,i+1}) */
+        y = src[i + 1u];
+        r = DP_SQRT(x * x + y * y);
+        rc[i] = x / r;
+        rs[i] = y / r;
+        dst[i] = r;
         fidx[i] = fidx[i + 1u];
     }
     return (uint8_t)m;
@@ -157,7 +171,7 @@ static void qp_ws_start(const dp_qp_t *qp, dp_real_t *z, int8_t *ws)
         if (!dp_isfinite(z[i])) {
             z[i] = DP_R(0.0);
         }
-        z[i] = dp_sat(z[i], qp->lb[i], qp->ub[i]);
+        z[i] = qp_sat(z[i], qp->lb[i], qp->ub[i]);
         if (qp_fixed(qp, i)) {
             ws[i] = -1;
             z[i] = qp->lb[i];
@@ -338,20 +352,20 @@ dp_status_t dp_qp_solve(const dp_qp_t *qp, uint16_t max_iter, dp_real_t *z, int8
             q = 0;
             for (k = 0; k < nf; ++k) {
                 const uint8_t fi = fidx[k];
-                z[fi] = dp_sat(z[fi] + t * p[fi], qp->lb[fi], qp->ub[fi]);
+                z[fi] = qp_sat(z[fi] + t * p[fi], qp->lb[fi], qp->ub[fi]);
                 if (fi == blk) {
                     q = (uint8_t)k;
                 }
             }
             z[blk] = (side < 0) ? qp->lb[blk] : qp->ub[blk];
             ws[blk] = side;
-            nf = qp_chol_delete(l, fidx, nf, q);
+            nf = qp_chol_delete(l, fidx, nf, q, p, v); /* p and v are recomputed before their next use */
             continue;
         }
         /* full step: stationary on W */
         for (k = 0; k < nf; ++k) {
             const uint8_t fi = fidx[k];
-            z[fi] = dp_sat(v[k], qp->lb[fi], qp->ub[fi]);
+            z[fi] = qp_sat(v[k], qp->lb[fi], qp->ub[fi]);
         }
         blk = qp_most_negative(qp, z, ws);
         if (blk >= n) {

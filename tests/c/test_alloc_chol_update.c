@@ -2,7 +2,8 @@
  * White-box tests of the QP solver's factor updates (dp_qp.c: qp_chol_append, qp_chol_delete, qp_chol_solve):
  * after any sequence of appended and deleted variables the packed factor L must satisfy L L^T = H_FF of the
  * current free list, checked against the product formed here in double, over random SPD matrices of every size
- * up to DP_QP_N_MAX and deletions at every position. Also: a deletion keeps the diagonal positive.
+ * up to DP_QP_N_MAX and deletions at every position. Also: a deletion keeps the diagonal positive, and the
+ * row-by-row deletion gives bitwise the factor of the rotation-by-rotation order it replaced (ref_delete).
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -102,7 +103,7 @@ static void test_append_delete_sequences(void **state)
                         q = (uint8_t)(nf - 1u);
                     }
                     in_f[w.fidx[q]] = 0u;
-                    nf = qp_chol_delete(w.L, w.fidx, nf, q);
+                    nf = qp_chol_delete(w.L, w.fidx, nf, q, w.p, w.v);
                 }
                 assert_true(factor_error(w.L, w.fidx, nf, h) < UPD_TOL);
             }
@@ -126,7 +127,7 @@ static void test_delete_each_position_and_solve(void **state)
             w.fidx[nf] = k;
             ++nf;
         }
-        nf = qp_chol_delete(w.L, w.fidx, nf, q);
+        nf = qp_chol_delete(w.L, w.fidx, nf, q, w.p, w.v);
         assert_int_equal(nf, n - 1u);
         for (uint8_t a = 0; a < nf; ++a) {
             assert_int_equal(w.fidx[a], (a < q) ? a : a + 1u);
@@ -150,11 +151,80 @@ static void test_delete_each_position_and_solve(void **state)
     }
 }
 
+/*
+ * The deletion as first written: all rows through rotation k, then rotation k + 1, ..., in place, then the rows
+ * packed down one place. qp_chol_delete must give the same bits (the solver's results did not change with it).
+ */
+static uint8_t ref_delete(dp_real_t *l, uint8_t *fidx, uint8_t nf, uint8_t q)
+{
+    const unsigned m = (unsigned)nf - 1u;
+    for (unsigned k = q; k < m; ++k) {
+        dp_real_t *rk = &l[qp_tri(k + 1u)];
+        const dp_real_t a = rk[k];
+        const dp_real_t b = rk[k + 1u];
+        const dp_real_t r = DP_SQRT(a * a + b * b);
+        const dp_real_t c = a / r;
+        const dp_real_t s = b / r;
+        rk[k] = r;
+        for (unsigned i = k + 1u; i < m; ++i) {
+            dp_real_t *ri = &l[qp_tri(i + 1u)];
+            const dp_real_t x = ri[k];
+            const dp_real_t y = ri[k + 1u];
+            ri[k] = c * x + s * y;
+            ri[k + 1u] = c * y - s * x;
+        }
+    }
+    for (unsigned i = q; i < m; ++i) {
+        for (unsigned k = 0; k <= i; ++k) {
+            l[qp_tri(i) + k] = l[qp_tri(i + 1u) + k];
+        }
+        fidx[i] = fidx[i + 1u];
+    }
+    return (uint8_t)m;
+}
+
+static void test_delete_bitwise_as_rotation_order(void **state)
+{
+    (void)state;
+    dp_real_t h[DP_QP_N_MAX][DP_QP_N_MAX];
+    dp_qp_work_t w;
+    dp_qp_work_t r;
+    unsigned cases = 0;
+    for (unsigned n = 1; n <= DP_QP_N_MAX; ++n) {
+        for (unsigned trial = 0; trial < 10u; ++trial) {
+            uint8_t nf = 0;
+            rand_spd(h, n);
+            for (uint8_t k = 0; k < n; ++k) {
+                assert_int_equal(qp_chol_append(w.L, w.fidx, nf, h[k], k), 0);
+                w.fidx[nf] = k;
+                ++nf;
+            }
+            /* delete down to one row at random positions, the reference on a copy of every intermediate factor */
+            while (nf > 1u) {
+                uint8_t q = (uint8_t)((urand() + 1.0) * 0.5 * (double)nf);
+                uint8_t nr;
+                if (q >= nf) {
+                    q = (uint8_t)(nf - 1u);
+                }
+                memcpy(&r, &w, sizeof(r));
+                nr = ref_delete(r.L, r.fidx, nf, q);
+                nf = qp_chol_delete(w.L, w.fidx, nf, q, w.p, w.v);
+                assert_int_equal(nf, nr);
+                assert_memory_equal(w.L, r.L, (size_t)qp_tri(nf) * sizeof(dp_real_t));
+                assert_memory_equal(w.fidx, r.fidx, nf);
+                ++cases;
+            }
+        }
+    }
+    assert_true(cases > 1000u);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_append_delete_sequences),
         cmocka_unit_test(test_delete_each_position_and_solve),
+        cmocka_unit_test(test_delete_bitwise_as_rotation_order),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

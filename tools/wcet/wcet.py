@@ -155,15 +155,18 @@ def alloc_bound(c: Campaign, target: str, cap: int) -> dict[str, Any]:
     """Bound of the step by construction: non-allocator part + allocator fixed part + the QP's iterations."""
     incr: list[tuple[int, int, str]] = []   # (cost of one more iteration, qp size, where)
     first: list[int] = []
-    fixed: list[int] = []
-    nonalloc: list[int] = []
+    fixed: list[tuple[int, str]] = []      # (allocator fixed part, where)
+    nonalloc: list[tuple[int, str]] = []   # (step - allocator, where)
     n_probes = 0
     for r in c.runs:
         if r.target != target:
             continue
         rp = r.rp
         acc = rp.status == 0
-        nonalloc += list((rp.step - rp.phases["alloc_solve"])[acc])
+        na = rp.step - rp.phases["alloc_solve"]
+        if np.any(acc):
+            k = int(np.argmax(np.where(acc, na, np.iinfo(np.int64).min)))
+            nonalloc.append((int(na[k]), f"{r.case.name}/{r.case.episode[k]}@{r.case.index[k]}"))
         for i, pr in rp.probes.items():
             if not pr:
                 continue
@@ -175,7 +178,8 @@ def alloc_bound(c: Campaign, target: str, cap: int) -> dict[str, Any]:
             it = int(rp.alloc_iter[i])
             qp_actual = next((cc for (u, cc) in pr if u == it), None)
             if qp_actual is not None and rp.phases["alloc_solve"][i] > 0:
-                fixed.append(int(rp.phases["alloc_solve"][i]) - qp_actual)
+                fixed.append((int(rp.phases["alloc_solve"][i]) - qp_actual,
+                              f"{r.case.name}/{r.case.episode[i]}@{r.case.index[i]}"))
     if not incr or not first or not fixed:
         return {"probes": n_probes, "error": "no allocator probes with more than one iteration"}
     imax = max(incr)
@@ -183,8 +187,8 @@ def alloc_bound(c: Campaign, target: str, cap: int) -> dict[str, Any]:
         "cap": cap, "probes": n_probes, "iteration_samples": len(incr),
         "per_iteration_max": imax[0], "per_iteration_max_at": imax[2], "qp_size": imax[1],
         "per_iteration_median": float(np.median([x[0] for x in incr])),
-        "first_solve_max": int(max(first)), "alloc_fixed_max": int(max(fixed)),
-        "non_alloc_max": int(max(nonalloc)),
+        "first_solve_max": int(max(first)), "alloc_fixed_max": max(fixed)[0], "alloc_fixed_max_at": max(fixed)[1],
+        "non_alloc_max": max(nonalloc)[0], "non_alloc_max_at": max(nonalloc)[1],
     }
     res["qp_bound"] = res["first_solve_max"] + (cap - 1) * res["per_iteration_max"]
     res["alloc_bound"] = res["alloc_fixed_max"] + res["qp_bound"]
@@ -310,7 +314,8 @@ def markdown(rep: dict[str, Any]) -> str:
             if "formula" in b:
                 L.append(f"Bound by construction: {b['formula']} instructions "
                          f"(per-iteration max measured at {b['per_iteration_max_at']}, {b['iteration_samples']} "
-                         f"iteration samples from {b['probes']} probes).")
+                         f"iteration samples from {b['probes']} probes; non-allocator max at "
+                         f"{b['non_alloc_max_at']}, allocator fixed part max at {b['alloc_fixed_max_at']}).")
                 L.append("")
             else:
                 L.append(f"Bound by construction: none ({b.get('error')}).")
