@@ -639,7 +639,8 @@ static dp_real_t al_bias_factor(const dp_alloc_t *self, const dp_real_t *tau_s)
  *            with s = sqrt(|z_l|), i.e. 0.375 / s z^2 + 0.75 s sgn z - 0.125 s^3;
  *   azimuth  U dalpha^2 + b U_bias (e + dalpha)^2,  e = wrap(alpha0 - alpha_bias).
  * Writes dq[i], zc[i], dq[n_thr + i], zc[n_thr + i], adds the constants to *kq. Cost: one sqrt, one wrap.
- * A function of the configuration, f0, alpha0 (alpha_ref) and b only: build_qp and al_cost get the same values.
+ * A function of the configuration, f0, alpha0 (alpha_ref) and b only, formed once per step (al_build); al_cost
+ * reads the same values.
  */
 static void al_extra_terms(const dp_alloc_t *self, uint8_t i, dp_real_t b, dp_real_t *dq, dp_real_t *zc,
                            dp_real_t *kq)
@@ -671,12 +672,16 @@ static void al_extra_terms(const dp_alloc_t *self, uint8_t i, dp_real_t b, dp_re
     *kq += ub * e * e - a2 * zc[ia] * zc[ia];
 }
 
-dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t avail_mask)
+/*
+ * dp_alloc_build_qp with the separable cost's terms left to the caller (d: dq of al_extra_terms, or Q, U; zc and
+ * *kq: written when bias or power terms are configured), so that dp_alloc_solve's al_cost reads the very values
+ * the QP was built from instead of forming them again.
+ */
+static dp_status_t al_build(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t avail_mask, dp_real_t *d,
+                            dp_real_t *zc, dp_real_t *kq_out)
 {
     dp_alloc_qp_t *qp;
     dp_real_t tref[DP_DOF];
-    dp_real_t d[DP_QP_N_MAX];
-    dp_real_t zc[DP_QP_N_MAX];
     dp_real_t kq = DP_R(0.0);
     dp_real_t b;
     uint8_t nt;
@@ -812,7 +817,16 @@ dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_
         }
         qp->c0 += kq;
     }
+    *kq_out = kq;
     return DP_OK;
+}
+
+dp_status_t dp_alloc_build_qp(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t avail_mask)
+{
+    dp_real_t d[DP_QP_N_MAX];
+    dp_real_t zc[DP_QP_N_MAX];
+    dp_real_t kq;
+    return al_build(self, tau_c_N, avail_mask, d, zc, &kq);
 }
 
 /* ---- forces ---------------------------------------------------------------------------------------------------- */
@@ -851,9 +865,11 @@ void dp_alloc_tau(const dp_alloc_cfg_t *cfg, const dp_real_t *f_N, const dp_real
 
 /*
  * eq. (42) at z with s = tau_s - A z: sum Q z_f^2 + sum U dalpha^2 + sum W s^2 (direct form: no cancellation);
- * with the bias and power terms (D-ALLOC-9) the separable part is sum dq (z - zc)^2 + kq (paper: zc = 0, kq = 0).
+ * with the bias and power terms (D-ALLOC-9) the separable part is sum dq (z - zc)^2 + kq (paper: zc = 0, kq = 0),
+ * dq, zc, kq as al_build formed them for this QP (al_extra_terms of f0, alpha0, alpha_ref and b).
  */
-static dp_real_t al_cost(const dp_alloc_t *self, const dp_real_t *z)
+static dp_real_t al_cost(const dp_alloc_t *self, const dp_real_t *z, const dp_real_t *dq, const dp_real_t *zc,
+                         dp_real_t kq)
 {
     const dp_alloc_qp_t *qp = &self->qp;
     const uint8_t nt = self->cfg.n_thr;
@@ -861,16 +877,9 @@ static dp_real_t al_cost(const dp_alloc_t *self, const dp_real_t *z)
     uint8_t i;
     int r;
     if (al_extra_cost(&self->cfg)) {
-        /* the separable terms recomputed from the same inputs as build_qp (f0, alpha0 not yet updated) */
-        dp_real_t dq[DP_QP_N_MAX];
-        dp_real_t zc[DP_QP_N_MAX];
-        dp_real_t kq = DP_R(0.0);
         for (i = 0; i < nt; ++i) {
-            dp_real_t ef;
-            dp_real_t ea;
-            al_extra_terms(self, i, qp->bias, dq, zc, &kq);
-            ef = z[i] - zc[i];
-            ea = z[nt + i] - zc[nt + i];
+            const dp_real_t ef = z[i] - zc[i];
+            const dp_real_t ea = z[nt + i] - zc[nt + i];
             c += dq[i] * ef * ef + dq[nt + i] * ea * ea;
         }
         c += kq;
@@ -932,6 +941,9 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
                            dp_real_t *alpha_cmd_rad, dp_alloc_info_t *info)
 {
     dp_real_t z[DP_QP_N_MAX];
+    dp_real_t dq[DP_QP_N_MAX]; /* the QP's separable cost terms (al_build), for al_cost */
+    dp_real_t zc[DP_QP_N_MAX];
+    dp_real_t kq = DP_R(0.0);
     int8_t ws[DP_QP_N_MAX];
     dp_vec3_t tau_a;
     dp_real_t tref[DP_DOF];
@@ -993,7 +1005,7 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
         return DP_OK;
     }
 
-    st = dp_alloc_build_qp(self, tau_c_N, used);
+    st = al_build(self, tau_c_N, used, dq, zc, &kq);
     if (st != DP_OK) {
         return st;
     }
@@ -1026,7 +1038,7 @@ dp_status_t dp_alloc_solve(dp_alloc_t *self, const dp_vec3_t tau_c_N, uint32_t a
         al_trig(self, i, alpha_cmd_rad[i]);
     }
     al_tau_cs(&self->cfg, f_cmd_N, self->cos_alpha, self->sin_alpha, tau_a);
-    al_fill_info(info, tau_c_N, tau_a, it, res.converged, al_cost(self, z));
+    al_fill_info(info, tau_c_N, tau_a, it, res.converged, al_cost(self, z, dq, zc, kq));
     if (info != NULL) {
         info->bias = self->qp.bias;
     }
