@@ -34,7 +34,11 @@ DP_STATIC_ASSERT(sizeof(dp_qp_work_t) == 704u, qp_work_704_bytes_float);
  * entries 0..r, starts at r (r + 1) / 2. Row r belongs to the free variable fidx[r] (the free list's order).
  */
 
-/* dp_sat (x < lo: lo, x > hi: hi, else x; NaN passes), here so that the solver's loops need no call. */
+/*
+ * dp_sat (x < lo: lo, x > hi: hi, else x; NaN passes), a copy the compiler inlines into the solver's loops: the
+ * call to dp_math.c's cost 33 instructions per QP iteration and 110 on the step's bound (make wcet, M4F). dp_sat
+ * cannot become an inline function of dp_math.h, whose declarations are the SIL's cffi cdef.
+ */
 static dp_real_t qp_sat(dp_real_t x, dp_real_t lo, dp_real_t hi)
 {
     if (x < lo) {

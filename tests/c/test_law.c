@@ -509,8 +509,12 @@ static void test_update_reject_and_clamps(void **state)
     assert_int_equal(dp_law_update(&l, &sig, tu_nan()), DP_ERR_INVAL);
     sig.e_v_tilde[1] = tu_nan();
     assert_int_equal(dp_law_update(&l, &sig, DP_R(0.1)), DP_ERR_NANINF);
-    assert_int_equal(l.n_rejected, 4u);
-    keep.n_rejected = 4u;
+    /* the integrand dp_law_compute formed (eq. 32) is checked as well */
+    law_eval(&l, eta, nu, eta_d, zero, zero, zero, zero, zero, zero, DP_R(0.1), &sig);
+    sig.sg_e_v[0] = tu_nan();
+    assert_int_equal(dp_law_update(&l, &sig, DP_R(0.1)), DP_ERR_NANINF);
+    assert_int_equal(l.n_rejected, 5u);
+    keep.n_rejected = 5u;
     assert_memory_equal(&l, &keep, sizeof(l));
     /* the eq. (32) integral stops at int_max and counts */
     for (k = 0; k < 200; ++k) {

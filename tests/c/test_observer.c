@@ -334,6 +334,43 @@ static void test_reset_and_reject(void **state)
     assert_memory_equal(o.L_hat, keep.L_hat, sizeof(o.L_hat));
 }
 
+/* dp_obs_update_out from this sample's output: bit for bit dp_obs_update; a bad output is refused, nothing changes */
+static void test_update_out_equals_update_and_refuses_bad_output(void **state)
+{
+    static dp_model_t m;
+    dp_obs_cfg_t c;
+    dp_obs_t a;
+    dp_obs_t b;
+    dp_obs_t keep;
+    dp_vec3_t nu = {DP_R(0.3), DP_R(-0.1), DP_R(0.01)};
+    const dp_vec3_t tau = {DP_R(1e4), DP_R(2e4), DP_R(3e5)};
+    dp_vec3_t s, d, bad;
+    int k;
+    (void)state;
+    paper_model(&m);
+    paper_cfg(&c, DP_OBS_ADO);
+    assert_int_equal(dp_obs_init(&a, &c, &m), DP_OK);
+    b = a;
+    for (k = 0; k < 200; ++k) {
+        nu[0] = DP_R(0.3) + DP_R(0.001) * (dp_real_t)(k % 17);
+        assert_int_equal(dp_obs_update(&a, nu, tau, DP_R(0.1)), DP_OK);
+        dp_obs_output(&b, nu, s, d);
+        assert_int_equal(dp_obs_update_out(&b, nu, s, d, tau, DP_R(0.1)), DP_OK);
+        assert_memory_equal(a.xi, b.xi, sizeof(a.xi));
+        assert_memory_equal(a.L_hat, b.L_hat, sizeof(a.L_hat));
+    }
+    keep = b;
+    memcpy(bad, d, sizeof(bad));
+    bad[2] = tu_nan();
+    assert_int_equal(dp_obs_update_out(&b, nu, s, bad, tau, DP_R(0.1)), DP_ERR_NANINF);
+    assert_int_equal(dp_obs_update_out(&b, nu, bad, d, tau, DP_R(0.1)), DP_ERR_NANINF);
+    assert_int_equal(dp_obs_update_out(&b, nu, NULL, d, tau, DP_R(0.1)), DP_ERR_INVAL);
+    assert_int_equal(dp_obs_update_out(&b, nu, s, NULL, tau, DP_R(0.1)), DP_ERR_INVAL);
+    assert_int_equal(b.n_rejected, keep.n_rejected + 4u);
+    assert_memory_equal(b.xi, keep.xi, sizeof(b.xi));
+    assert_memory_equal(b.L_hat, keep.L_hat, sizeof(b.L_hat));
+}
+
 static void test_lhat_clamp_bounds(void **state)
 {
     static dp_model_t m;
@@ -431,6 +468,7 @@ int main(void)
         cmocka_unit_test(test_init_validation),
         cmocka_unit_test(test_none_kind),
         cmocka_unit_test(test_reset_and_reject),
+        cmocka_unit_test(test_update_out_equals_update_and_refuses_bad_output),
         cmocka_unit_test(test_lhat_clamp_bounds),
         cmocka_unit_test(test_smdo_converges_on_constant_disturbance),
     };
