@@ -54,9 +54,13 @@ include mk/py.mk
 help:
 	@awk 'NR == 1 { next } /^# Every fragment/ { exit } { sub(/^# ?/, ""); print }' Makefile
 
+# One group after another (the wire and VM groups are real time: nothing runs beside them); each group's wall time
+# is printed, so that the CI's time can be read off its log.
 test: deps
-	@$(MAKE) --no-print-directory $(TEST_TARGETS)
-	@echo "make test: all test groups passed ($(TEST_TARGETS))"
+	@t0=$$(date +%s); for g in $(TEST_TARGETS); do t=$$(date +%s); \
+	  $(MAKE) --no-print-directory $$g || { echo "make test: $$g FAILED after $$(($$(date +%s) - t)) s"; exit 1; }; \
+	  echo "make test: $$g passed in $$(($$(date +%s) - t)) s"; done; \
+	  echo "make test: all test groups passed ($(TEST_TARGETS)) in $$(($$(date +%s) - t0)) s"
 
 clean:
 	rm -rf $(BUILD)
