@@ -4,6 +4,8 @@
 #   make sweep      Case 2 over azimuth rate, thrust rate and initial azimuth (build/sweep/sweep.md)
 #   make bench-sil  wall time of one 500 s Case 2 run in-process, median of 5 (printed, never a pass/fail)
 #   make faults     the single-failure campaign, fault at 300 s, table of detection times and errors
+#   make nav-bound  what any linear controller can reach on a seagoing scenario's sensors (tools/nav_bound.py;
+#                   NAV_BOUND_SCN, NAV_BOUND_ARGS, e.g. NAV_BOUND_ARGS='--set sensors.gnss.bias_sigma_m=0')
 
 SIL_RUN := PYTHONPATH=$(abspath sil)$${PYTHONPATH:+:$$PYTHONPATH} $(PY) -m holdfast_sil
 SIL_JOBS ?= $(JOBS)
@@ -25,3 +27,11 @@ FAULT_T ?= 300
 .PHONY: faults
 faults: $(PY_EXT)
 	$(SIL_RUN).campaign --t-fault $(FAULT_T)
+
+# The at-sea bound (docs/nav.md "The at-sea bound"): the optimal linear estimator and LQG frontier on a linear
+# model fitted to the scenario's world; prints the tables, writes build/nav-bound/SCENARIO.json (about 25 s).
+NAV_BOUND_SCN ?= seagoing-hs25-est
+NAV_BOUND_ARGS ?=
+.PHONY: nav-bound
+nav-bound: $(PY_EXT)
+	$(PY) tools/nav_bound.py $(NAV_BOUND_SCN) $(NAV_BOUND_ARGS) --json $(BUILD)/nav-bound/$(NAV_BOUND_SCN).json
