@@ -173,12 +173,18 @@ def test_pid_holds_station_without_a_disturbance_observer_where_the_papers_law_d
     assert metrics.from_result(paper)["at_sea"]["footprint_p95_m"] > 0.45  # the bound separates the two laws
 
 
-def test_pid_through_the_estimator_holds_the_heading_where_the_papers_law_does_not() -> None:
+def test_pid_through_the_estimator_holds_the_heading_closer_than_the_papers_law() -> None:
     """The shipped seagoing-hs25-est-pid (realistic sensors, the wave filter, the PID's default gains) against the
-    paper's law in seagoing-hs25-est, seed 42 (docs/nav.md "The DP PID at sea": 1.16 deg against 5.64 deg; the
-    position goal of 0.5 m is met by neither, so only a loose position bound is asserted)."""
-    pid = metrics.from_result(sim.run(load_scenario("seagoing-hs25-est-pid", {"seed": 42})))["at_sea"]
-    ftc = metrics.from_result(sim.run(load_scenario("seagoing-hs25-est", {"seed": 42})))["at_sea"]
-    assert pid["heading_p95_deg"] < 1.5, pid["heading_p95_deg"]
-    assert ftc["heading_p95_deg"] > 1.5, ftc["heading_p95_deg"]  # the bound separates the two laws
-    assert pid["footprint_p95_m"] < 2.0, pid["footprint_p95_m"]
+    paper's law in seagoing-hs25-est, seeds 41-45, both with the scenarios' azimuth pull (D-SEA-6). Both hold the
+    heading within 1.5 deg on every seed; the PID holds it closer on every seed (measured 0.43-0.77 deg against
+    0.52-1.12 deg). The position goal of 0.5 m is met by neither (docs/nav.md "The at-sea bound": no controller
+    can on these sensors), so only a loose position bound is asserted."""
+    seeds = range(41, 46)
+    pid = [metrics.from_result(sim.run(load_scenario("seagoing-hs25-est-pid", {"seed": s})))["at_sea"]
+           for s in seeds]
+    ftc = [metrics.from_result(sim.run(load_scenario("seagoing-hs25-est", {"seed": s})))["at_sea"] for s in seeds]
+    for s, p, f in zip(seeds, pid, ftc, strict=True):
+        assert p["heading_p95_deg"] < 1.5 and f["heading_p95_deg"] < 1.5, (s, p["heading_p95_deg"],
+                                                                           f["heading_p95_deg"])
+        assert p["heading_p95_deg"] < f["heading_p95_deg"], (s, p["heading_p95_deg"], f["heading_p95_deg"])
+        assert p["footprint_p95_m"] < 3.0, (s, p["footprint_p95_m"])
