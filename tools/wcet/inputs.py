@@ -112,15 +112,21 @@ def default_ctrl_cfg(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
 
 # ---- the paper's scenarios ------------------------------------------------------------------------------------
 
-def scenario_case(name: str, duration_s: float | None, probe_every: int, max_iter: int | None = None) -> Case:
+def scenario_case(name: str, duration_s: float | None, probe_every: int, max_iter: int | None = None,
+                  overrides: dict[str, Any] | None = None) -> Case:
     """Run a scenario in the SIL (float32 core) and turn its per-step inputs and outputs into a case.
+
+    overrides: dotted scenario keys set for the run (as holdfast-sil run --set); they are named in the case's
+    name, e.g. scenario:seagoing-hs25-est[config.alloc.U_bias=0.0].
 
     max_iter: the allocator's iteration cap for the run (None: the scenario's own). The WCET campaign gives the
     reference configuration's cap, so that the paper's scenarios, which solve to convergence (max_iter = 24),
     are measured as the shipped firmware runs them (D-ALLOC-7)."""
     from holdfast_sil import scenario, sim
 
-    over: dict[str, Any] = {"duration_s": duration_s} if duration_s else {}
+    over: dict[str, Any] = dict(overrides or {})
+    if duration_s:
+        over["duration_s"] = duration_s
     if max_iter is not None:
         over["config.alloc.max_iter"] = int(max_iter)
     scn = scenario.load_scenario(name, over or None)
@@ -145,8 +151,9 @@ def scenario_case(name: str, duration_s: float | None, probe_every: int, max_ite
     if probe_every > 0 and scn.ctrl_cfg["alloc_enable"]:
         rows["kind"][::probe_every] = rec.KIND_PROBE
     title = getattr(scn, "title", "") or name
-    return Case(f"scenario:{name}", f"{title} ({scn.duration_s:g} s)", n, rec.cfg_bytes(scn.ctrl_cfg),
-                scn.ctrl_cfg, rows, [name] * len(rows), list(range(len(rows))))
+    tag = name + ("[" + ",".join(f"{k}={v}" for k, v in sorted((overrides or {}).items())) + "]" if overrides else "")
+    return Case(f"scenario:{tag}", f"{title} ({scn.duration_s:g} s)", n, rec.cfg_bytes(scn.ctrl_cfg),
+                scn.ctrl_cfg, rows, [tag] * len(rows), list(range(len(rows))))
 
 
 # ---- adversarial cases ----------------------------------------------------------------------------------------

@@ -379,8 +379,11 @@ def markdown(rep: dict[str, Any]) -> str:
 #: holdfast scenarios beyond the paper's whose allocator path differs (D-ALLOC-9 bias terms, D-ALLOC-10 kinds)
 ALLOC_VARIANTS = ("case2-ftc-ado-ads-kchi-half-bias", "case2-ftc-ado-ads-kchi-half-rev")
 #: the at-sea configuration in the budgeted set: realistic sensors through the core's estimator (WAVE_FILTER mode;
-#: the recordings carry meas_flags and the sample lags); its QPs meet heavier active-set iterations than the paper's
-AT_SEA = ("seagoing-hs25-est", "seagoing-hs40-est")
+#: the recordings carry meas_flags and the sample lags); its QPs meet heavier active-set iterations than the paper's.
+#: (scenario, overrides): the hs25 file pulls its azimuths toward an X pattern (D-SEA-6); the same sea with the
+#: paper's allocator cost is kept beside it, since its trajectories give the heavier per-iteration costs.
+AT_SEA: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("seagoing-hs25-est", {}), ("seagoing-hs25-est", {"config.alloc.U_bias": 0.0}), ("seagoing-hs40-est", {}))
 
 
 def main() -> int:
@@ -413,8 +416,11 @@ def main() -> int:
     # every set runs the reference configuration's allocator cap (D-ALLOC-7), the paper's scenarios too (their
     # files solve to convergence; the bound below is the shipped firmware's)
     cfg = inputs.default_ctrl_cfg()
-    for name in (*scenario.PAPER_SCENARIOS, *AT_SEA, *(ALLOC_VARIANTS if a.alloc_variants else ()), *a.scenario):
-        c.replay_case(inputs.scenario_case(name, dur, probe_every=25, max_iter=int(cfg["alloc"]["max_iter"])))
+    runs: list[tuple[str, dict[str, Any]]] = [(n, {}) for n in scenario.PAPER_SCENARIOS]
+    runs += [*AT_SEA, *((n, {}) for n in (*(ALLOC_VARIANTS if a.alloc_variants else ()), *a.scenario))]
+    for name, over in runs:
+        c.replay_case(inputs.scenario_case(name, dur, probe_every=25, max_iter=int(cfg["alloc"]["max_iter"]),
+                                           overrides=over))
     for case in (inputs.case_large_errors(cfg), inputs.case_reversal(cfg), inputs.case_thruster_failure(cfg),
                  inputs.case_calm_then_kick(cfg), inputs.case_rejected(cfg),
                  inputs.case_random(cfg, n_episodes=20 if a.quick else 60, n_steps=30, seed=a.seed),
