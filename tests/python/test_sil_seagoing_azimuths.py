@@ -40,7 +40,7 @@ def test_without_the_pull_the_azimuths_line_up_and_the_heading_is_lost(name: str
     # 59 % of the window and 18.4 deg p95 for the PID at seed 44; 44 % and 8.5 deg for the paper's law at seed 46)
     assert aligned_fraction(free, t0) > 0.3
     assert mf["heading_p95_deg"] > 4.0
-    # the pull: never lined up, the heading within the 50-seed survey's worst (1.17 deg)
+    # the pull: never lined up, the heading within the 50-seed survey's worst (1.12 deg)
     assert aligned_fraction(held, t0) < 0.01
     assert mh["heading_p95_deg"] < 1.5
     assert mh["footprint_p95_m"] < 3.0
