@@ -32,7 +32,7 @@ def test_the_model_predicts_the_sils_estimate_error(world: dict) -> None:
     """The estimator as shipped, run in the SIL with realistic sensors: its LF estimate error std (north position,
     surge velocity, heading, yaw rate) against the model's prediction for the same passive gains. The GNSS bias,
     which the model leaves out of the estimate error, moves the position; the velocity and the heading do not
-    see it. Measured: 0.0491 against 0.0456 m/s, 0.113 against 0.119 deg, 0.0368 against 0.0375 deg/s."""
+    see it. Measured: 0.0492 against 0.0456 m/s, 0.111 against 0.119 deg, 0.0362 against 0.0373 deg/s."""
     scn = load_scenario("seagoing-hs25-est")
     res = sim.run(scn)
     w = res.t >= scn.metrics_from_s - 1e-9
