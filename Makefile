@@ -56,10 +56,13 @@ help:
 	@awk 'NR == 1 { next } /^# Every fragment/ { exit } { sub(/^# ?/, ""); print }' Makefile
 
 # One group after another (the wire and VM groups are real time: nothing runs beside them); each group's wall time
-# is printed, so that the CI's time can be read off its log.
+# is printed, so that the CI's time can be read off its log. TEST_PARALLEL: the groups that only compile and run
+# host programs on simulated time (no wall clock, no recursive make), built and run with -j$(JOBS).
+TEST_PARALLEL := test-c test-node fuzz-node
 test: deps
-	@t0=$$(date +%s); for g in $(TEST_TARGETS); do t=$$(date +%s); \
-	  $(MAKE) --no-print-directory $$g || { echo "make test: $$g FAILED after $$(($$(date +%s) - t)) s"; exit 1; }; \
+	@t0=$$(date +%s); for g in $(TEST_TARGETS); do t=$$(date +%s); j=; \
+	  case " $(TEST_PARALLEL) " in *" $$g "*) j=-j$(JOBS);; esac; \
+	  $(MAKE) --no-print-directory $$j $$g || { echo "make test: $$g FAILED after $$(($$(date +%s) - t)) s"; exit 1; }; \
 	  echo "make test: $$g passed in $$(($$(date +%s) - t)) s"; done; \
 	  echo "make test: all test groups passed ($(TEST_TARGETS)) in $$(($$(date +%s) - t0)) s"
 
