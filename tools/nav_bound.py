@@ -31,9 +31,11 @@ What it prints, per DOF group (position: north and east, the same model; heading
    by a Monte-Carlo run of the linear model under the Kalman filter and the LQR. Beside it is the same controller
    on the full state, measured exactly: the paper's world.
 
-The model leaves out what makes the SIL harder: the GNSS latency, azimuth turning, thrust rate limits, coupling
-between the axes and the load's true spectrum. So each frontier is optimistic: no controller on these sensors,
-in this sea, does better than the frontier at the same thrust activity.
+The model leaves out what makes the SIL harder: the GNSS latency, azimuth turning, thrust rate limits and the
+coupling between the axes. The load's spectrum is fitted by two numbers only (its std and correlation time); the
+model's estimate errors match the SIL's (tests/python/test_nav_bound.py). So, up to that fit, each frontier is
+optimistic: no controller on these sensors, in this sea, does better than the frontier at the same thrust
+activity.
 """
 
 from __future__ import annotations
