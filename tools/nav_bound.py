@@ -52,6 +52,8 @@ import numpy as np
 import scipy.linalg as sl
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sil"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "ref"))
+import nav_ref  # noqa: E402
 from holdfast_sil import scenario as scnmod  # noqa: E402
 from holdfast_sil import sim  # noqa: E402
 
@@ -97,7 +99,9 @@ def discrete(m: DofModel, with_thrust: bool = True) -> tuple[np.ndarray, np.ndar
         A[THR, THR] = -1.0 / m.T_f
         B[THR, 0] = 1.0 / m.T_f
     Qc = np.zeros((n, n))
-    Qc[XI2, XI2] = 4.0 * m.lam * m.w0 ** 3 * m.sigma_wf ** 2   # stationary std of xi2 = sigma_wf
+    # xi2 is the wave motion itself (y = eta + xi2; xi1 its integral): the stationary variance of the derivative of
+    # a second-order system x'' + 2 lam w0 x' + w0^2 x = w of intensity q is q / (4 lam w0)
+    Qc[XI2, XI2] = 4.0 * m.lam * m.w0 * m.sigma_wf ** 2        # stationary std of xi2 = sigma_wf
     Qc[ACC, ACC] = 2.0 * m.sigma_a ** 2 / m.T_a                  # stationary std of a = sigma_a
     V = np.zeros((2 * n, 2 * n))
     V[:n, :n] = -A
@@ -161,15 +165,15 @@ def estimator_error(m: DofModel, F: np.ndarray, Q: np.ndarray, L: np.ndarray) ->
     return acc / m.n_per
 
 
-def passive_gain(nav: dict[str, Any], i: int, dt: float, n_per: int) -> np.ndarray:
+def passive_gain(nav: dict[str, Any], i: int, dt: float, n_per: int, M: np.ndarray, D: np.ndarray) -> np.ndarray:
     """dp_nav's passive gains for DOF i as a per-measurement gain: x += h K y~, h = min(n, n_corr_max) dt
-    (docs/nav.md "Model and equations"; K3, K4 per unit mass, the model's own scaling)."""
-    w0, lam, zeta, wc = (nav[k][i] for k in ("omega0_rad_s", "lambda", "zeta_n", "omega_c_rad_s"))
-    n_corr_max = int(nav["corr_dt_max_s"] / dt + 0.5)
-    h = min(n_per, n_corr_max) * dt
-    K11 = -2.0 * (zeta - lam) * wc / w0
-    K12 = 2.0 * w0 * (zeta - lam)
-    return h * np.array([K11, K12, wc, nav["k4"][i], nav["k3"][i]])
+    (docs/nav.md "Model and equations"). The gains are those of the numpy reference of dp_nav
+    (tests/ref/nav_ref.py, whose vectors the C build is held to); K3, K4 per unit mass, the model's own scaling."""
+    ref = nav_ref.Nav(cfg=nav, M=np.asarray(M, float), D=np.asarray(D, float), dt=dt)
+    mh = 0.5 * (ref.M[0, 0] + ref.M[1, 1])
+    m = (mh, mh, ref.M[2, 2])[i]
+    h = min(n_per, ref.n_corr) * dt
+    return h * np.array([ref.K11[i], ref.K12[i], ref.K2[i], ref.K4[i] / m, ref.K3[i] / m])
 
 
 def lqr_gain(F: np.ndarray, G: np.ndarray, rho: float) -> np.ndarray:
@@ -267,7 +271,7 @@ def fit_world(name: str, seed: int | None, sets: dict[str, Any] | None = None) -
             n_per=int(round(1.0 / ((g.rate_hz if pos else y.rate_hz) * dt))),
             bias_sigma=g.bias_sigma_m if pos else math.radians(y.bias_sigma_deg),
             bias_tau=g.bias_tau_s if pos else y.bias_tau_s, dt=dt))
-    return {"scenario": scn.name, "seed": scn.seed, "models": models, "mass": mass, "nav": nav}
+    return {"scenario": scn.name, "seed": scn.seed, "models": models, "mass": mass, "nav": nav, "M": M, "D": D}
 
 
 def analyse(world: dict[str, Any], steps: int, seed: int, rhos: tuple[float, ...] = RHO) -> dict[str, Any]:
@@ -276,7 +280,7 @@ def analyse(world: dict[str, Any], steps: int, seed: int, rhos: tuple[float, ...
         m = world["models"][i]
         F, _, Q = discrete(m, with_thrust=False)
         Lk = kalman_gain(m, F, Q)
-        Lp = passive_gain(world["nav"], i, m.dt, m.n_per)
+        Lp = passive_gain(world["nav"], i, m.dt, m.n_per, world["M"], world["D"])
         Pk = estimator_error(m, F, Q, Lk)
         Pp = estimator_error(m, F, Q, Lp)
         assert Pk is not None

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 from holdfast_sil import sim
 from holdfast_sil.scenario import load_scenario
 
@@ -43,7 +44,7 @@ def test_the_model_predicts_the_sils_estimate_error(world: dict) -> None:
     for i, (k_eta, k_nu) in ((0, ("-", "nu")), (2, ("psi", "r"))):
         m = world["models"][i]
         F, _, Q = nb.discrete(m, with_thrust=False)
-        P = nb.estimator_error(m, F, Q, nb.passive_gain(world["nav"], i, m.dt, m.n_per))
+        P = nb.estimator_error(m, F, Q, nb.passive_gain(world["nav"], i, m.dt, m.n_per, world["M"], world["D"]))
         assert P is not None
         if k_eta != "-":
             pred[k_eta] = math.sqrt(P[nb.ETA, nb.ETA])
@@ -52,12 +53,23 @@ def test_the_model_predicts_the_sils_estimate_error(world: dict) -> None:
         assert got[k] == pytest.approx(pred[k], rel=0.15), (k, got[k], pred[k])
 
 
+def test_the_model_is_driven_to_the_runs_wave_motion_and_load(world: dict) -> None:
+    """The discrete model's stationary covariance: the wave motion xi2 and the load have the std fitted to the
+    run, in every DOF."""
+    for m in world["models"]:
+        F, _, Q = nb.discrete(m, with_thrust=False)
+        idx = [nb.XI1, nb.XI2, nb.ACC]           # the stationary part (eta and nu integrate and have no stationary std)
+        P = scipy.linalg.solve_discrete_lyapunov(F[np.ix_(idx, idx)], Q[np.ix_(idx, idx)])
+        assert math.sqrt(P[1, 1]) == pytest.approx(m.sigma_wf, rel=1e-6)
+        assert math.sqrt(P[2, 2]) == pytest.approx(m.sigma_a, rel=1e-6)
+
+
 def test_covariance_matches_a_simulation_of_the_same_estimator(world: dict) -> None:
     """estimator_error (lifted Lyapunov equation) against 60,000 periods of the linear model and the passive
     estimator simulated, within the sampling error."""
     m = world["models"][0]
     F, _, Q = nb.discrete(m, with_thrust=False)
-    L = nb.passive_gain(world["nav"], 0, m.dt, m.n_per)
+    L = nb.passive_gain(world["nav"], 0, m.dt, m.n_per, world["M"], world["D"])
     P = nb.estimator_error(m, F, Q, L)
     assert P is not None
     rng = np.random.default_rng(3)
@@ -85,7 +97,7 @@ def test_the_kalman_gain_is_no_worse_than_the_passive_one_or_a_perturbed_one(wor
         Lk = nb.kalman_gain(m, F, Q)
         Pk = nb.estimator_error(m, F, Q, Lk)
         assert Pk is not None
-        others = [nb.passive_gain(world["nav"], i, m.dt, m.n_per)]
+        others = [nb.passive_gain(world["nav"], i, m.dt, m.n_per, world["M"], world["D"])]
         others += [Lk * (1.0 + 0.2 * np.eye(5)[j]) for j in range(5)]
         for L in others:
             P = nb.estimator_error(m, F, Q, L)
