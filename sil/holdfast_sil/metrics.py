@@ -27,6 +27,10 @@ sensors see only, waves.py), so no filter is needed to separate it; the wave-fre
     thrust_variation_N:  mean |f_cmd,i(k) - f_cmd,i(k-1)| per control step, per thruster, N (commands: the
                          hunting the controller asks of the drives)
     azimuth_travel_deg_h: sum |wrap(alpha_i(k) - alpha_i(k-1))| of the ACTUAL azimuths / window, deg per hour
+    azimuths_lined_up:   fraction of the window in which the actual azimuths point one way: the mean resultant
+                         length |mean_i exp(j alpha_i)| above LINED_UP (0.8: four azimuths spread evenly over
+                         +-50 deg; an opposed X gives 0). Lined up, the allocation has no yaw moment to spare
+                         (D-SEA-6)
     power_kW:            mean of P_i = k_P |f_i|^1.5 over the window, actual thrust, per thruster and total, with
                          k_P = P_rated / f_rated^1.5 = 450 kW / (65 kN)^1.5 = 0.02716 W N^-1.5 (fixed-pitch
                          propeller: momentum theory P ~ f^1.5 / sqrt(2 rho A); rating from about 0.145 kN of
@@ -181,6 +185,16 @@ def band_power(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float],
     return float(P[sel].sum() * df), float(np.var(x))
 
 
+#: mean resultant length of the azimuths' unit vectors above which they count as lined up (at_sea)
+LINED_UP = 0.8
+
+
+def lined_up_fraction(alpha: np.ndarray) -> float:
+    """Fraction of the samples (rows of alpha, rad, one column per thruster) whose azimuths are lined up."""
+    r = np.abs(np.mean(np.exp(1j * np.asarray(alpha, dtype=float)), axis=1))
+    return float(np.mean(r > LINED_UP))
+
+
 def at_sea(t: np.ndarray, e_rad: np.ndarray, f_cmd: np.ndarray, f_act: np.ndarray, alpha_act: np.ndarray,
            from_s: float, Tp_s: float | None = None, eta_wf: np.ndarray | None = None,
            eta_in: np.ndarray | None = None, eta_lf: np.ndarray | None = None,
@@ -204,6 +218,7 @@ def at_sea(t: np.ndarray, e_rad: np.ndarray, f_cmd: np.ndarray, f_act: np.ndarra
         "heading_p95_deg": p95(hd),
         "thrust_variation_N": dv.tolist(),
         "azimuth_travel_deg_h": (np.degrees(da) / span_h).tolist() if span_h > 0 else [0.0] * fc.shape[1],
+        "azimuths_lined_up": lined_up_fraction(alpha_act[sel]),
         "power_kW": pw.mean(axis=0).tolist(),
         "power_total_kW": float(pw.sum(axis=1).mean()),
         "wave_band": None,

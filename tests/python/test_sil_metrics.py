@@ -158,3 +158,18 @@ def test_report_at_sea_section_side_by_side(tmp_path):
     assert ("pending" in md) == (pending is not None)
     ts = np.load(tmp_path / "runs" / "seagoing-hs25-jump-raw" / "timeseries.npz")
     assert {"eta_wf", "nu_wf", "in_eta", "in_nu"} <= set(ts.files)
+
+
+def test_lined_up_fraction_counts_azimuths_that_point_one_way():
+    """metrics.lined_up_fraction (at_sea azimuths_lined_up, D-SEA-6): an opposed X is never lined up, four equal
+    azimuths always, four spread evenly over +-40 deg are (resultant 0.87 > 0.8), over +-60 deg not (0.72)."""
+    x = np.radians([-30.0, 30.0, -150.0, 150.0])
+    same = np.full(4, 1.3)
+    spread40 = np.radians([-40.0, -40.0 / 3, 40.0 / 3, 40.0])
+    spread60 = np.radians([-60.0, -20.0, 20.0, 60.0])
+    rows = np.array([x, same, spread40, spread60])
+    assert metrics.lined_up_fraction(rows[[0]]) == 0.0
+    assert metrics.lined_up_fraction(rows[[1]]) == 1.0
+    assert metrics.lined_up_fraction(rows[[2]]) == 1.0
+    assert metrics.lined_up_fraction(rows[[3]]) == 0.0
+    assert metrics.lined_up_fraction(rows) == 0.5

@@ -10,20 +10,11 @@ vessel does.
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 from holdfast_sil import metrics, sim
 from holdfast_sil.scenario import load_scenario
 
 X_PATTERN = [-0.5235987755982988, 0.5235987755982988, -2.6179938779914944, 2.6179938779914944]
-
-
-def aligned_fraction(res: sim.Result, t0: float) -> float:
-    """Fraction of the window with the four actual azimuths lined up: the mean resultant length of their unit
-    vectors above 0.8 (four azimuths spread evenly over +-50 deg give 0.8; the X pattern gives 0)."""
-    w = res.t >= t0 - 1e-9
-    r = np.abs(np.mean(np.exp(1j * res.alpha_act[w]), axis=1))
-    return float(np.mean(r > 0.8))
 
 
 @pytest.mark.parametrize(("name", "seed"), [("seagoing-hs25-est-pid", 44), ("seagoing-hs25-est", 46)])
@@ -35,12 +26,11 @@ def test_without_the_pull_the_azimuths_line_up_and_the_heading_is_lost(name: str
     held = sim.run(load_scenario(name, {"seed": seed}))
     mf = metrics.from_result(free)["at_sea"]
     mh = metrics.from_result(held)["at_sea"]
-    t0 = mh["from_s"]
     # the paper's cost: the azimuths line up for a large part of the window and the heading goes (measured:
     # 59 % of the window and 18.4 deg p95 for the PID at seed 44; 44 % and 8.5 deg for the paper's law at seed 46)
-    assert aligned_fraction(free, t0) > 0.3
+    assert mf["azimuths_lined_up"] > 0.3
     assert mf["heading_p95_deg"] > 4.0
     # the pull: never lined up, the heading within the 50-seed survey's worst (1.12 deg)
-    assert aligned_fraction(held, t0) < 0.01
+    assert mh["azimuths_lined_up"] < 0.01
     assert mh["heading_p95_deg"] < 1.5
     assert mh["footprint_p95_m"] < 3.0
