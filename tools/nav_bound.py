@@ -22,7 +22,8 @@ Per DOF, x = [xi1, xi2, eta, nu, a_hat, f] (f: the thrust per unit mass), with
     xi1' = xi2,  xi2' = -w0^2 xi1 - 2 lam w0 xi2 + w_w,   eta' = nu,   nu' = -(D/m) nu + a + f,
     a' = -a / T_a + w_a,   f' = (u - f) / T_f,            y = eta + xi2 + v   (every n periods).
 
-What it prints, per DOF group (position: north and east, the same model; heading):
+What it prints, per DOF group (position: the estimate and thrust figures of the north axis, the footprint of
+north and east, each with its own fit; heading):
 1. The error std of the LF estimate (eta, nu) for the optimal estimator: a Kalman filter at the sensor's rate,
    steady state. Beside it the same figure for the scenario's passive gains (dp_nav's, at the injection step h that
    dp_nav uses), as a check of the model against the SIL's measured estimate error.
@@ -186,24 +187,26 @@ def lqr_gain(F: np.ndarray, G: np.ndarray, rho: float) -> np.ndarray:
     return np.linalg.solve(rho + G.T @ P @ G, G.T @ P @ F)
 
 
-def frontier_point(m: DofModel, rho: float, steps: int, seed: int, axes: int, full: bool,
+def frontier_point(models: list[DofModel], rho: float, steps: int, seed: int, full: bool,
                    mass: float) -> dict[str, float]:
-    """Monte-Carlo run of the linear model under LQR + Kalman filter (or LQR on the exact state, full=True):
-    p95 of |eta| (axes = 1) or of the radius of `axes` independent axes, and the actual thrust's std, rate std."""
-    F, G, Q = discrete(m)
-    n = F.shape[0]
-    K = lqr_gain(F, G, rho).ravel()
-    Qk = Q.copy()
-    Qk[THR, THR] += 1e-30                     # the thrust state is known to the filter (tau_T, D-CTRL-1)
-    L = kalman_gain(m, F, Qk)
+    """Monte-Carlo run of the linear model under LQR + Kalman filter (or LQR on the exact state, full=True), one
+    independent axis per model (north and east, each with its own fit; or yaw alone), the same weight rho: p95 of
+    |eta| (one axis) or of the radius (two), and the std and rate std of the first axis's actual thrust (mass:
+    that axis's)."""
     rng = np.random.default_rng(seed)
-    Lq = np.linalg.cholesky(Q[:5, :5] + 1e-30 * np.eye(5))
-    g = G[:, 0]
-    ab = math.exp(-m.dt * m.n_per / m.bias_tau) if m.bias_sigma > 0.0 else 0.0
-    skip = min(steps // 5, 2000)
     ys = []
     fs = []
-    for _ in range(axes):
+    for m in models:
+        F, G, Q = discrete(m)
+        n = F.shape[0]
+        K = lqr_gain(F, G, rho).ravel()
+        Qk = Q.copy()
+        Qk[THR, THR] += 1e-30                 # the thrust state is known to the filter (tau_T, D-CTRL-1)
+        L = kalman_gain(m, F, Qk)
+        Lq = np.linalg.cholesky(Q[:5, :5] + 1e-30 * np.eye(5))
+        g = G[:, 0]
+        ab = math.exp(-m.dt * m.n_per / m.bias_tau) if m.bias_sigma > 0.0 else 0.0
+        skip = min(steps // 5, 2000)
         x = np.zeros(n)
         xh = np.zeros(n)
         bias = m.bias_sigma * rng.standard_normal()
@@ -228,7 +231,7 @@ def frontier_point(m: DofModel, rho: float, steps: int, seed: int, axes: int, fu
     e = np.sqrt(np.sum(np.square(ys), axis=0))
     f0 = fs[0] * mass
     return {"rho": rho, "p95": float(np.percentile(e, 95)), "thrust_std": float(np.std(f0)),
-            "thrust_rate_std": float(np.std(np.diff(f0)) / m.dt)}
+            "thrust_rate_std": float(np.std(np.diff(f0)) / models[0].dt)}
 
 
 def fit_world(name: str, seed: int | None, sets: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -284,9 +287,9 @@ def analyse(world: dict[str, Any], steps: int, seed: int, rhos: tuple[float, ...
         Pk = estimator_error(m, F, Q, Lk)
         Pp = estimator_error(m, F, Q, Lp)
         assert Pk is not None
-        axes = 2 if i < 2 else 1
-        fr = [frontier_point(m, r, steps, seed, axes, False, world["mass"][i]) for r in rhos]
-        ff = [frontier_point(m, r, steps, seed, axes, True, world["mass"][i]) for r in rhos]
+        axes = world["models"][:2] if i < 2 else [m]
+        fr = [frontier_point(axes, r, steps, seed, False, world["mass"][i]) for r in rhos]
+        ff = [frontier_point(axes, r, steps, seed, True, world["mass"][i]) for r in rhos]
         out["dof"][name] = {
             "model": m.__dict__,
             "kalman_gain": Lk.tolist(), "passive_gain": Lp.tolist(),

@@ -109,10 +109,9 @@ def test_the_kalman_gain_is_no_worse_than_the_passive_one_or_a_perturbed_one(wor
 
 
 def test_every_frontier_point_on_the_sensors_lies_above_the_exact_state(world: dict) -> None:
-    m = world["models"][0]
     for rho in (1e2, 1e3):
-        a = nb.frontier_point(m, rho, 8000, 1, 2, False, world["mass"][0])
-        b = nb.frontier_point(m, rho, 8000, 1, 2, True, world["mass"][0])
+        a = nb.frontier_point(world["models"][:2], rho, 8000, 1, False, world["mass"][0])
+        b = nb.frontier_point(world["models"][:2], rho, 8000, 1, True, world["mass"][0])
         assert b["p95"] < a["p95"]
         assert all(math.isfinite(x) for x in (*a.values(), *b.values()))
 
