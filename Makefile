@@ -55,8 +55,9 @@ include mk/py.mk
 help:
 	@awk 'NR == 1 { next } /^# Every fragment/ { exit } { sub(/^# ?/, ""); print }' Makefile
 
-# One group after another (the wire and VM groups are real time: nothing runs beside them); each group's wall time
-# is printed, so that the CI's time can be read off its log. TEST_PARALLEL: the groups that only compile and run
+# One group after another (the VM group is real time and loads the machine: nothing runs beside it; test-py runs its
+# own real-time tests, which mostly wait, beside its other tests: mk/py.mk); each group's wall time is printed, so
+# that the CI's time can be read off its log. TEST_PARALLEL: the groups that only compile and run
 # host programs on simulated time (no wall clock, no recursive make), built and run with -j$(JOBS).
 TEST_PARALLEL := test-c test-node fuzz-node
 test: deps

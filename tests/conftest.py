@@ -23,6 +23,8 @@ def under_ci() -> bool:
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "optional_group(name): the test belongs to a group README.md calls optional")
+    config.addinivalue_line("markers", "realtime: the test runs on the wall clock and mostly waits (make test-py runs "
+                                       "these beside the others, tests/python/run-shards.sh)")
 
 
 @pytest.hookimpl(hookwrapper=True)

@@ -16,7 +16,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from mavproxy_session import MAVPROXY, Console, check_tlog, free_udp_port, mavproxy_argv, operator_session
+
+pytestmark = pytest.mark.realtime  # MAVProxy and the node on the wall clock (about 45 s, mostly waiting)
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIO = """

@@ -18,6 +18,8 @@ from pathlib import Path
 import pytest
 from holdfast_sil.transport.can_bus import netns_command
 
+pytestmark = pytest.mark.realtime  # two processes on the wall clock (about 25 s, mostly waiting)
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 

@@ -132,7 +132,10 @@ def test_ground_station_session():
 # ---- wire faults: one body per fault, every transport that carries them ----------------------------------------
 
 
-@pytest.fixture(params=HOST_WIRE_TRANSPORTS)
+# a real-time transport's runs are on the wall clock and mostly wait: marked, so that make test-py runs them beside
+# the others (tests/python/run-shards.sh)
+@pytest.fixture(params=[k if TRANSPORTS[k].lockstep else pytest.param(k, marks=pytest.mark.realtime)
+                        for k in HOST_WIRE_TRANSPORTS])
 def kind(request: pytest.FixtureRequest) -> str:
     return str(request.param)
 
