@@ -6,6 +6,8 @@
 #   make faults     the single-failure campaign, fault at 300 s, table of detection times and errors
 #   make nav-bound  what any linear controller can reach on a seagoing scenario's sensors (tools/nav_bound.py;
 #                   NAV_BOUND_SCN, NAV_BOUND_ARGS, e.g. NAV_BOUND_ARGS='--set sensors.gnss.bias_sigma_m=0')
+#   make nav-gain-trial  the bound's Kalman gains written into the core's estimator, over 50 seas beside the
+#                   configured ones (tools/nav_gain_trial.py; NAV_TRIAL_SCN, NAV_TRIAL_ARGS, e.g. '--T-a 20')
 
 SIL_RUN := PYTHONPATH=$(abspath sil)$${PYTHONPATH:+:$$PYTHONPATH} $(PY) -m holdfast_sil
 SIL_JOBS ?= $(JOBS)
@@ -35,3 +37,10 @@ NAV_BOUND_ARGS ?=
 .PHONY: nav-bound
 nav-bound: $(PY_EXT)
 	$(PY) tools/nav_bound.py $(NAV_BOUND_SCN) $(NAV_BOUND_ARGS) --json $(BUILD)/nav-bound/$(NAV_BOUND_SCN).json
+
+# Kalman-designed estimator gains on trial (docs/nav.md "Kalman gains in yaw, on trial"): 100 runs, about 20 s.
+NAV_TRIAL_SCN ?= seagoing-hs25-est-pid
+NAV_TRIAL_ARGS ?=
+.PHONY: nav-gain-trial
+nav-gain-trial: $(PY_EXT)
+	$(PY) tools/nav_gain_trial.py $(NAV_TRIAL_SCN) $(NAV_TRIAL_ARGS) --jobs $(JOBS)
