@@ -326,6 +326,21 @@ def _fmt(out: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def fit_world_cli(ap: argparse.ArgumentParser, name: str, seed: int | None, items: list[str]) -> dict[str, Any]:
+    """fit_world for a command line: --set KEY=VALUE items parsed as holdfast-sil run does; a malformed item or a
+    refused scenario ends the program through ap.error (exit 2)."""
+    sets: dict[str, Any] = {}
+    for kv in items:
+        key, sep, val = kv.partition("=")
+        if not sep or not key:
+            ap.error(f"--set {kv!r}: expected KEY=VALUE")
+        sets[key] = scnmod.parse_value(val)
+    try:
+        return fit_world(name, seed, sets)
+    except scnmod.ScenarioError as exc:
+        ap.error(str(exc))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario", nargs="?", default="seagoing-hs25-est")
@@ -336,16 +351,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mc-seed", type=int, default=1)
     ap.add_argument("--json", type=Path, default=None)
     a = ap.parse_args(argv)
-    sets: dict[str, Any] = {}
-    for kv in a.sets:
-        key, sep, val = kv.partition("=")
-        if not sep or not key:
-            ap.error(f"--set {kv!r}: expected KEY=VALUE")
-        sets[key] = scnmod.parse_value(val)
-    try:
-        world = fit_world(a.scenario, a.seed, sets)
-    except scnmod.ScenarioError as exc:
-        ap.error(str(exc))
+    world = fit_world_cli(ap, a.scenario, a.seed, a.sets)
     out = analyse(world, a.steps, a.mc_seed)
     print(_fmt(out))
     if a.json is not None:

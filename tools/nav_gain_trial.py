@@ -146,16 +146,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--dofs {a.dofs!r}: digits of 0, 1, 2, each at most once")
     if a.T_a is not None and not (math.isfinite(a.T_a) and a.T_a > 0.0):
         ap.error(f"--T-a {a.T_a}: a positive time, s")
-    sets: dict[str, Any] = {}
-    for kv in a.sets:
-        key, sep, val = kv.partition("=")
-        if not sep or not key:
-            ap.error(f"--set {kv!r}: expected KEY=VALUE")
-        sets[key] = scnmod.parse_value(val)
-    try:
-        world = nb.fit_world(a.scenario, a.fit_seed, sets)
-    except scnmod.ScenarioError as exc:
-        ap.error(str(exc))
+    world = nb.fit_world_cli(ap, a.scenario, a.fit_seed, a.sets)
+    sets = {k: scnmod.parse_value(v) for k, _, v in (kv.partition("=") for kv in a.sets)}
     dofs = tuple(int(c) for c in a.dofs)
     coeffs = kalman_coeffs(world, dofs, a.T_a)
     print(f"gain trial: {world['scenario']} (fit at seed {world['seed']}), seeds {a.seeds[0]}-{a.seeds[-1]}"
