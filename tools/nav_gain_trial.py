@@ -1,21 +1,20 @@
 #!/usr/bin/env python3
-"""Kalman-designed estimator gains tried in the SIL, over many seas (docs/nav.md "Kalman gains in yaw, on trial").
+"""Kalman-designed estimator gains tried in the SIL over many seas (docs/nav.md "Kalman gains in yaw").
 
     nav_gain_trial.py [SCENARIO] [--dofs 2] [--T-a S] [--seeds 41-90] [--set KEY=VALUE ...] [--jobs 2]
 
-dp_nav's gains are Fossen and Strand's passive family: K11, K12, K2 from (lambda, zeta_n, omega_c), K3 = m k3,
-K4 = m k4, with the passivity ordering 1/T_b < k3/k4 < omega0 < omega_c. The optimal gains of the at-sea bound's
-model (tools/nav_bound.py: the steady-state Kalman filter at the sensor's rate) are outside that family, so the core
-cannot be configured with them. Before the core gets a mode for them, this tool asks whether they would pay: it
-builds the controller as a scenario does, writes the Kalman gains of the chosen DOFs into the estimator's derived
-coefficients (dp_nav_t K11, K12, K2, K3, K4 and beta = exp(-dt / T_a)) after dp_ctrl_init, and runs the scenario
-over the seeds, beside the same seeds with the gains as configured.
+dp_nav's default gains are Fossen and Strand's passive family: K11, K12, K2 from (lambda, zeta_n, omega_c),
+K3 = m k3, K4 = m k4, with the passivity ordering 1/T_b < k3/k4 < omega0 < omega_c. The optimal gains of the at-sea
+bound's model (tools/nav_bound.py: the steady-state Kalman filter at the sensor's rate) are outside that family;
+dp_nav takes them as explicit gains (dp_nav.h, `[config.nav] explicit_gains`, K11, K12, K2: per-sample gains,
+injected with h = dt, checked by the stability of the whole linearised error loop). This tool designs them for the
+chosen DOFs, prints them as `[config.nav]` keys, and runs the scenario over the seeds twice: as configured, and
+with those keys set (`--set config.nav...`, as a scenario file would set them).
 
-The model and its gain are those of nav_bound (fit_world on the scenario's ideal-sensor run at --fit-seed, per DOF
-its own fit); --T-a replaces the fitted load correlation time (the Kalman model's bias time) of the chosen DOFs.
-A per-measurement gain L of the lifted filter (x += L y~) is dp_nav's Euler injection x += h K y~ with h = min(n,
-n_corr_max) dt (nav_bound.passive_gain is the inverse map, tested both ways in tests/python/test_nav_bound.py).
-The trial is an analysis, not a configuration: what it measures is what a core gain mode would have to reproduce.
+The design is nav_bound's: its model of each DOF fitted to the scenario's ideal-sensor run (at --fit-seed), and the
+Kalman gain L of the filter that corrects once per measurement. --T-a replaces the fitted load correlation time,
+which is also the bias time T_b of the design. dp_nav's units: K11, K12, K2 = L / dt; k3 = L_a / dt and
+k4 = L_nu / dt per unit mass (K3 = m k3, K4 = m k4, dp_nav.h's mass scale m); T_b_s = T_a.
 
 Prints, per column (configured gains, Kalman gains): footprint and heading p95 medians and maxima over the seeds,
 the LF estimate error p95 medians, azimuth travel and power medians, and the seeds whose heading p95 passes 0.8
@@ -27,7 +26,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import multiprocessing
 import sys
 from pathlib import Path
 from typing import Any
@@ -36,74 +34,57 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import nav_bound as nb  # noqa: E402
-from holdfast_sil import metrics, sim  # noqa: E402
-from holdfast_sil import scenario as scnmod  # noqa: E402
-from holdfast_sil.link import InProcessLink  # noqa: E402
+from holdfast_sil import metrics, runner  # noqa: E402
 
-#: dp_nav_t's derived coefficients, in the order of a gain tuple
-COEFFS = ("K11", "K12", "K2", "K3", "K4", "beta")
+#: the [config.nav] keys of a design, per DOF
+KEYS = ("K11", "K12", "K2", "k3", "k4", "T_b_s")
 
 
-def kalman_coeffs(world: dict[str, Any], dofs: tuple[int, ...], T_a: float | None = None
-                  ) -> dict[int, tuple[float, ...]]:
-    """dp_nav coefficients (K11, K12, K2, K3, K4, beta) of the Kalman gain of each DOF's fitted model."""
-    nav = world["nav"]
-    M = np.asarray(world["M"], float)
-    mh = 0.5 * (M[0, 0] + M[1, 1])
-    mass = (mh, mh, M[2, 2])   # dp_nav's rotation-invariant mass scale (dp_nav.h)
+def kalman_design(world: dict[str, Any], dofs: tuple[int, ...], T_a: float | None = None
+                  ) -> dict[int, dict[str, float]]:
+    """The explicit-gain keys (KEYS) of the Kalman gain of each DOF's fitted model."""
     out = {}
     for i in dofs:
         m = world["models"][i]
         if T_a is not None:
             m = dataclasses.replace(m, T_a=T_a)
         F, _, Q = nb.discrete(m, with_thrust=False)
-        L = nb.kalman_gain(m, F, Q)
-        out[i] = coeffs_of_gain(L, m, nav, mass[i])
+        out[i] = keys_of_gain(nb.kalman_gain(m, F, Q), m)
     return out
 
 
-def coeffs_of_gain(L: np.ndarray, m: nb.DofModel, nav: dict[str, Any], mass: float) -> tuple[float, ...]:
-    """The inverse of nav_bound.passive_gain: a per-measurement gain over (xi1, xi2, eta, nu, a) as dp_nav's
-    injection gains at its step h, K3 and K4 scaled by the DOF's mass, and beta of the model's bias time."""
-    n_corr = int(round(float(nav["corr_dt_max_s"]) / m.dt))
-    h = min(m.n_per, n_corr) * m.dt
-    return (L[nb.XI1] / h, L[nb.XI2] / h, L[nb.ETA] / h, mass * L[nb.ACC] / h, mass * L[nb.NU] / h,
-            math.exp(-m.dt / m.T_a))
+def keys_of_gain(L: np.ndarray, m: nb.DofModel) -> dict[str, float]:
+    """A per-measurement gain over (xi1, xi2, eta, nu, a) as dp_nav's explicit, per-sample gains (h = dt)."""
+    return {"K11": L[nb.XI1] / m.dt, "K12": L[nb.XI2] / m.dt, "K2": L[nb.ETA] / m.dt, "k3": L[nb.ACC] / m.dt,
+            "k4": L[nb.NU] / m.dt, "T_b_s": m.T_a}
 
 
-def set_coeffs(link: InProcessLink, coeffs: dict[int, tuple[float, ...]]) -> None:
-    """Write the coefficients into the initialised controller's estimator (WAVE_FILTER mode only)."""
-    nav = link.state.nav
-    if int(nav.mode) != 1:
-        raise ValueError("the scenario's estimator is not in WAVE_FILTER mode ([controller] nav = 'wave_filter')")
-    for i, values in coeffs.items():
-        for name, v in zip(COEFFS, values, strict=True):
-            getattr(nav, name)[i] = v
+def overrides(nav: dict[str, Any], design: dict[int, dict[str, float]]) -> dict[str, Any]:
+    """Scenario overrides (`config.nav.*`) that give the design's DOFs their explicit gains, the others theirs."""
+    vals = {k: [float(v) for v in nav.get(k, [0.0, 0.0, 0.0])] for k in KEYS}
+    mask = int(nav.get("explicit_gains", 0))
+    for i, d in design.items():
+        mask |= 1 << i
+        for k in KEYS:
+            vals[k][i] = d[k]
+    return {"config.nav.explicit_gains": mask, **{f"config.nav.{k}": v for k, v in vals.items()}}
 
 
-def run_one(job: tuple[str, dict[str, Any], dict[int, tuple[float, ...]] | None]) -> dict[str, Any]:
-    name, sets, coeffs = job
-    scn = scnmod.load_scenario(name, sets)
-    link = InProcessLink(scn.ctrl_cfg, len(scn.specs))
-    try:
-        if coeffs:
-            set_coeffs(link, coeffs)
-        res = sim.run(scn, link=link)
-    finally:
-        link.close()
-    m = metrics.at_sea_of(res)
-    return {"seed": scn.seed, "footprint": m["footprint_p95_m"], "heading": m["heading_p95_deg"],
-            "est": m.get("estimate_err_p95") or [math.nan, math.nan], "power": m["power_total_kW"],
-            "az": float(np.mean(m["azimuth_travel_deg_h"]))}
+def toml_lines(over: dict[str, Any]) -> str:
+    return "\n".join(f"{k.removeprefix('config.nav.')} = " +
+                     (f"[{', '.join(f'{x:.6g}' for x in v)}]" if isinstance(v, list) else str(v))
+                     for k, v in over.items())
 
 
-def survey(name: str, seeds: list[int], sets: dict[str, Any], coeffs: dict[int, tuple[float, ...]] | None,
-           jobs: int) -> list[dict[str, Any]]:
-    work = [(name, {**sets, "seed": s}, coeffs) for s in seeds]
-    if jobs <= 1:
-        return [run_one(w) for w in work]
-    with multiprocessing.get_context("spawn").Pool(jobs) as pool:
-        return pool.map(run_one, work)
+def survey(name: str, seeds: list[int], sets: dict[str, Any], jobs: int) -> list[dict[str, Any]]:
+    res = runner.run_many([(name, {**sets, "seed": s}) for s in seeds], n_jobs=jobs, progress=False)
+    rows = []
+    for r in res:
+        m = metrics.at_sea_of(r)
+        rows.append({"seed": r.scenario.seed, "footprint": m["footprint_p95_m"], "heading": m["heading_p95_deg"],
+                     "est": m.get("estimate_err_p95") or [math.nan, math.nan], "power": m["power_total_kW"],
+                     "az": float(np.mean(m["azimuth_travel_deg_h"]))})
+    return rows
 
 
 def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -135,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("scenario", nargs="?", default="seagoing-hs25-est-pid")
     ap.add_argument("--dofs", default="2", help="DOFs given Kalman gains: digits of 0 (north), 1 (east), 2 (yaw)")
     ap.add_argument("--T-a", dest="T_a", type=float, default=None,
-                    help="the Kalman model's bias (load) correlation time of those DOFs, s (default: the fit's)")
+                    help="the design's load (and bias) correlation time of those DOFs, s (default: the fit's)")
     ap.add_argument("--seeds", type=_seeds, default=_seeds("41-90"), help="N or N-M (default 41-90)")
     ap.add_argument("--fit-seed", type=int, default=None, help="the seed of the fit (default: the scenario's)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
@@ -147,16 +128,14 @@ def main(argv: list[str] | None = None) -> int:
     if a.T_a is not None and not (math.isfinite(a.T_a) and a.T_a > 0.0):
         ap.error(f"--T-a {a.T_a}: a positive time, s")
     world = nb.fit_world_cli(ap, a.scenario, a.fit_seed, a.sets)
-    sets = {k: scnmod.parse_value(v) for k, _, v in (kv.partition("=") for kv in a.sets)}
-    dofs = tuple(int(c) for c in a.dofs)
-    coeffs = kalman_coeffs(world, dofs, a.T_a)
+    sets = {k: nb.scnmod.parse_value(v) for k, _, v in (kv.partition("=") for kv in a.sets)}
+    design = kalman_design(world, tuple(int(c) for c in a.dofs), a.T_a)
+    over = overrides(world["nav"], design)
     print(f"gain trial: {world['scenario']} (fit at seed {world['seed']}), seeds {a.seeds[0]}-{a.seeds[-1]}"
           + (f", --set {' '.join(a.sets)}" if a.sets else ""))
-    for i in dofs:
-        print(f"  DOF {i} Kalman coefficients: " + ", ".join(f"{n} {v:.4g}" for n, v in zip(COEFFS, coeffs[i],
-                                                                                            strict=True)))
-    for label, c in (("configured gains", None), (f"Kalman gains, DOF {a.dofs}", coeffs)):
-        s = summary(survey(a.scenario, a.seeds, sets, c, a.jobs))
+    print("  Kalman design as [config.nav] keys:\n    " + toml_lines(over).replace("\n", "\n    "))
+    for label, extra in (("configured gains", {}), (f"Kalman gains, DOF {a.dofs}", over)):
+        s = summary(survey(a.scenario, a.seeds, {**sets, **extra}, a.jobs))
         print(f"{label:22s} footprint p95 median {s['footprint_median']:.2f} max {s['footprint_max']:.2f} m | "
               f"heading p95 median {s['heading_median']:.3f} p90 {s['heading_p90']:.2f} max "
               f"{s['heading_max']:.2f} deg | estimate p95 median {s['est_m_median']:.3f} m {s['est_deg_median']:.3f}"

@@ -19,6 +19,8 @@
 #define NAV_PSI_ABS_MAX_RAD DP_R(1.0e5)
 #define NAV_SPEED_ABS_MAX_M_S DP_R(100.0)
 #define NAV_RATE_ABS_MAX_RAD_S DP_R(10.0)
+/* bound of |K11|, |K12| and of K2 in (0, bound] for explicit gains, 1/s (dp_nav.h) */
+#define NAV_K_EXPLICIT_MAX DP_R(1.0e3)
 
 /* exp(x) as e^x through pow, which the observer already links: no second libm member in the image (flash) */
 #define NAV_E DP_R(2.71828182845904523536)
@@ -129,6 +131,108 @@ NAV_NOINLINE NAV_COLD static int loop_stable(const dp_real_t p[4], dp_real_t h, 
     return DP_FABS(a0 * a0 - DP_R(1.0)) > DP_FABS(a0 * a2 - a1);
 }
 
+/* 5 x 5 products of the explicit-gain check (row-major; not const-qualified: C99 cannot pass a 2-D array to a
+ * pointer-to-const-array parameter without a cast) */
+typedef dp_real_t nav_m5_t[5][5];
+
+NAV_NOINLINE NAV_COLD static void m5_mul(nav_m5_t out, nav_m5_t a, nav_m5_t b)
+{
+    int r, c, k;
+    for (r = 0; r < 5; ++r) {
+        for (c = 0; c < 5; ++c) {
+            dp_real_t acc = DP_R(0.0);
+            for (k = 0; k < 5; ++k) {
+                acc += a[r][k] * b[k][c];
+            }
+            out[r][c] = acc;
+        }
+    }
+}
+
+/** ||a||_inf (largest row sum of |a_rc|); NaN if an entry is NaN. */
+NAV_NOINLINE NAV_COLD static dp_real_t m5_norm(nav_m5_t a)
+{
+    dp_real_t worst = DP_R(0.0);
+    int r, c;
+    for (r = 0; r < 5; ++r) {
+        dp_real_t row = DP_R(0.0);
+        for (c = 0; c < 5; ++c) {
+            row += DP_FABS(a[r][c]);
+        }
+        if (!(row <= worst)) {
+            worst = row; /* a NaN row is taken, and stays (no comparison with NaN is true) */
+        }
+    }
+    return worst;
+}
+
+/**
+ * Stability of one explicit-gain DOF's error loop, x = (xi1, xi2, eta, nu, b) at psi = 0 (file comment of
+ * dp_nav.h), for every constant sample interval n dt, n = 1 .. n_max:
+ *   one period   A: xi+ = Phi xi,  eta+ = eta + dt nu,  nu+ = nu + dt mi (b - di nu),  b+ = beta b
+ *   correction   x += dt K (y - xi2 - eta),  K = (K11, K12, K2, mi K4, K3)  (a per-sample gain)
+ *   G_n = A^n (I - dt K C),  C = (0, 1, 1, 0, 0);  accepted iff ||G_n^(2^DP_NAV_CHECK_SQ)||_inf < 1/2.
+ * mi = (M^-1)_ii, di = D_ii: the diagonal of the coupled kinetics. Cost: per n, 1 + DP_NAV_CHECK_SQ products
+ * (fewer when the power vanishes first) and a rank-one update.
+ */
+NAV_NOINLINE NAV_COLD static int loop5_stable(const dp_real_t phi[4], dp_real_t dt_s, dp_real_t mi, dp_real_t di,
+                                              dp_real_t beta, const dp_real_t K[5], uint32_t n_max)
+{
+    nav_m5_t A;
+    nav_m5_t An;
+    nav_m5_t S;
+    nav_m5_t T;
+    uint32_t n;
+    int r, c;
+
+    memset(A, 0, sizeof(A));
+    A[0][0] = phi[0];
+    A[0][1] = phi[1];
+    A[1][0] = phi[2];
+    A[1][1] = phi[3];
+    A[2][2] = DP_R(1.0);
+    A[2][3] = dt_s;
+    A[3][3] = DP_R(1.0) - dt_s * mi * di;
+    A[3][4] = dt_s * mi;
+    A[4][4] = beta;
+    memcpy(An, A, sizeof(An));
+    for (n = 1u; n <= n_max; ++n) {
+        const dp_real_t h = dt_s;
+        dp_real_t AK[5];
+        uint32_t q;
+        /* S = G_n = A^n - h (A^n K) C, C picks columns 1 (xi2) and 2 (eta) */
+        for (r = 0; r < 5; ++r) {
+            AK[r] = DP_R(0.0);
+            for (c = 0; c < 5; ++c) {
+                AK[r] += An[r][c] * K[c];
+            }
+        }
+        memcpy(S, An, sizeof(S));
+        for (r = 0; r < 5; ++r) {
+            S[r][1] -= h * AK[r];
+            S[r][2] -= h * AK[r];
+        }
+        for (q = 0u; q < DP_NAV_CHECK_SQ; ++q) {
+            const dp_real_t norm = m5_norm(S);
+            if (!(norm < DP_R(1.0e30))) {
+                return 0; /* growing (or NaN): unstable */
+            }
+            if (norm < DP_R(1.0e-30)) {
+                break; /* vanished: every further power is smaller still */
+            }
+            m5_mul(T, S, S);
+            memcpy(S, T, sizeof(S));
+        }
+        if (!(m5_norm(S) < DP_R(0.5))) {
+            return 0;
+        }
+        /* A^(n+1) = A A^n */
+        m5_mul(T, A, An);
+        memcpy(An, T, sizeof(An));
+    }
+    return 1;
+}
+
 static int in_range(dp_real_t x, dp_real_t lo, dp_real_t hi)
 {
     return (x >= lo) && (x <= hi);
@@ -136,7 +240,8 @@ static int in_range(dp_real_t x, dp_real_t lo, dp_real_t hi)
 
 /*
  * Validation order: NULL -> INVAL; mode -> INVAL; (WAVE_FILTER only) any non-finite real -> NANINF; then the
- * ranges of dp_nav.h, Fossen's ordering and the Jury test -> INVAL.
+ * ranges of dp_nav.h, Fossen's ordering and the Jury test (explicit-gain DOFs: their ranges and loop5_stable)
+ * -> INVAL.
  */
 NAV_COLD dp_status_t dp_nav_check(const dp_nav_cfg_t *cfg, const dp_model_t *model, dp_real_t dt_s)
 {
@@ -166,10 +271,11 @@ NAV_COLD dp_status_t dp_nav_check(const dp_nav_cfg_t *cfg, const dp_model_t *mod
     if (!dp_all_finite(cfg->omega0_rad_s, DP_DOF) || !dp_all_finite(cfg->lambda, DP_DOF) ||
         !dp_all_finite(cfg->zeta_n, DP_DOF) || !dp_all_finite(cfg->omega_c_rad_s, DP_DOF) ||
         !dp_all_finite(cfg->T_b_s, DP_DOF) || !dp_all_finite(cfg->k3, DP_DOF) || !dp_all_finite(cfg->k4, DP_DOF) ||
+        !dp_all_finite(cfg->K11, DP_DOF) || !dp_all_finite(cfg->K12, DP_DOF) || !dp_all_finite(cfg->K2, DP_DOF) ||
         !dp_all_finite(sc, 9u)) {
         return DP_ERR_NANINF;
     }
-    if (!(dt_s > DP_R(0.0)) || (dt_s > DP_R(10.0))) {
+    if (!(dt_s > DP_R(0.0)) || (dt_s > DP_R(10.0)) || (cfg->explicit_gains > 7u)) {
         return DP_ERR_INVAL;
     }
     /* ranges (dp_nav.h): per DOF [w0, lam, zeta_n, w_c, T_b, k3, k4], then the scalars of sc[] (lo open: >) */
@@ -180,7 +286,21 @@ NAV_COLD dp_status_t dp_nav_check(const dp_nav_cfg_t *cfg, const dp_model_t *mod
                                         DP_R(1.0e3)};
         const dp_real_t v[7] = {cfg->omega0_rad_s[i], cfg->lambda[i], cfg->zeta_n[i], cfg->omega_c_rad_s[i],
                                 cfg->T_b_s[i], cfg->k3[i], cfg->k4[i]};
+        const dp_real_t kmax = NAV_K_EXPLICIT_MAX;
         int j;
+        if ((cfg->explicit_gains & (1u << i)) != 0u) {
+            /* explicit: w0, lam, T_b closed; k3, k4 > 0; |K11|, |K12| <= kmax, K2 in (0, kmax]; stability below */
+            for (j = 0; j < 7; ++j) {
+                if ((j != 2) && (j != 3) && (!(v[j] >= lo[j]) || !(v[j] <= hi[j]))) {
+                    return DP_ERR_INVAL;
+                }
+            }
+            if (!(v[5] > DP_R(0.0)) || !(v[6] > DP_R(0.0)) || !(DP_FABS(cfg->K11[i]) <= kmax) ||
+                !(DP_FABS(cfg->K12[i]) <= kmax) || !(cfg->K2[i] > DP_R(0.0)) || !(cfg->K2[i] <= kmax)) {
+                return DP_ERR_INVAL;
+            }
+            continue;
+        }
         for (j = 0; j < 7; ++j) {
             /* zeta_n > lam, w_c > w0 and k3, k4 > 0 are strict (below); the others closed */
             if (!(v[j] >= lo[j]) || !(v[j] <= hi[j])) {
@@ -212,7 +332,8 @@ NAV_COLD dp_status_t dp_nav_check(const dp_nav_cfg_t *cfg, const dp_model_t *mod
         return DP_ERR_INVAL;
     }
     n_corr = (uint32_t)(n_real + DP_R(0.5));
-    /* Jury stability of the wave/position loop for every constant sample interval n dt, n = 1 .. DP_NAV_CHECK_N */
+    /* Jury stability of the wave/position loop for every constant sample interval n dt, n = 1 .. DP_NAV_CHECK_N;
+     * a DOF with explicit gains: its whole five-state loop (loop5_stable) */
     for (i = 0; i < DP_DOF; ++i) {
         dp_real_t p1[4];
         dp_real_t pn[4];
@@ -221,6 +342,28 @@ NAV_COLD dp_status_t dp_nav_check(const dp_nav_cfg_t *cfg, const dp_model_t *mod
         dp_real_t K2;
         uint32_t n;
         wave_phi(cfg->omega0_rad_s[i], cfg->lambda[i], dt_s, p1);
+        if ((cfg->explicit_gains & (1u << i)) != 0u) {
+            /* the kind's staleness in periods: position for DOFs 0, 1, heading for 2 */
+            const dp_real_t n_stale = ((i < 2) ? cfg->stale_pos_s : cfg->stale_hdg_s) / dt_s;
+            uint32_t n_max = DP_NAV_CHECK_N;
+            dp_vec3_t m;
+            dp_real_t K[5];
+            if (n_stale < (dp_real_t)DP_NAV_CHECK_N) {
+                n_max = (uint32_t)n_stale;
+                n_max += ((dp_real_t)n_max < n_stale) ? 1u : 0u; /* ceil */
+            }
+            mass_scale(model, m);
+            K[0] = cfg->K11[i];
+            K[1] = cfg->K12[i];
+            K[2] = cfg->K2[i];
+            K[3] = model->Minv[i][i] * m[i] * cfg->k4[i];
+            K[4] = m[i] * cfg->k3[i];
+            if (!loop5_stable(p1, dt_s, model->Minv[i][i], model->D[i][i], NAV_EXP(-dt_s / cfg->T_b_s[i]), K,
+                              n_max)) {
+                return DP_ERR_INVAL;
+            }
+            continue;
+        }
         wave_gains(cfg->omega0_rad_s[i], cfg->lambda[i], cfg->zeta_n[i], cfg->omega_c_rad_s[i], &K11, &K12, &K2);
         memcpy(pn, p1, sizeof(pn));
         for (n = 1u; n <= DP_NAV_CHECK_N; ++n) {
@@ -249,8 +392,14 @@ NAV_COLD static void nav_derive(dp_nav_t *self, const dp_nav_cfg_t *cfg)
     mass_scale(self->model, m);
     for (i = 0; i < DP_DOF; ++i) {
         wave_phi(cfg->omega0_rad_s[i], cfg->lambda[i], self->dt_s, self->phi[i]);
-        wave_gains(cfg->omega0_rad_s[i], cfg->lambda[i], cfg->zeta_n[i], cfg->omega_c_rad_s[i], &self->K11[i],
-                   &self->K12[i], &self->K2[i]);
+        if ((cfg->explicit_gains & (1u << i)) != 0u) {
+            self->K11[i] = cfg->K11[i];
+            self->K12[i] = cfg->K12[i];
+            self->K2[i] = cfg->K2[i];
+        } else {
+            wave_gains(cfg->omega0_rad_s[i], cfg->lambda[i], cfg->zeta_n[i], cfg->omega_c_rad_s[i], &self->K11[i],
+                       &self->K12[i], &self->K2[i]);
+        }
         /* K3 = m o k3, K4 = m o k4 */
         self->K3[i] = m[i] * cfg->k3[i];
         self->K4[i] = m[i] * cfg->k4[i];
@@ -266,6 +415,7 @@ NAV_COLD static void nav_derive(dp_nav_t *self, const dp_nav_cfg_t *cfg)
     self->lag_max_s = cfg->lag_max_s;
     self->n_corr_max = (uint16_t)(cfg->corr_dt_max_s / self->dt_s + DP_R(0.5));
     self->reacq_n = (uint16_t)cfg->reacq_n;
+    self->explicit_bits = (uint8_t)cfg->explicit_gains;
 }
 
 NAV_COLD dp_status_t dp_nav_init(dp_nav_t *self, const dp_nav_cfg_t *cfg, const dp_model_t *model, dp_real_t dt_s)
@@ -552,12 +702,13 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
             }
             use = gate_sample(self, k, (k == DP_NAV_POS) ? (e[0] * e[0] + e[1] * e[1]) : (e[2] * e[2]), &flags);
             if (use != 0) {
-                /* w = h y~, h = min(n, n_corr_max) dt (h = dt for the sample that completes a re-acquisition) */
+                /* w = h y~, h = min(n, n_corr_max) dt (h = dt for the sample that completes a re-acquisition,
+                 * and for a DOF with explicit, per-sample gains) */
                 const uint32_t n = (use == 2) ? 1u : self->n[k];
                 const dp_real_t h = (dp_real_t)((n < self->n_corr_max) ? n : self->n_corr_max) * self->dt_s;
                 int i;
                 for (i = (k == DP_NAV_POS) ? 0 : 2; i < ((k == DP_NAV_POS) ? 2 : 3); ++i) {
-                    w[i] = h * e[i];
+                    w[i] = ((((uint32_t)self->explicit_bits >> (uint32_t)i) & 1u) != 0u) ? self->dt_s * e[i] : h * e[i];
                 }
                 used |= 1u << k;
             }

@@ -17,6 +17,11 @@
  *   K3 = m o k3,  K4 = m o k4,  m = ((M00 + M11)/2, (M00 + M11)/2, M22)  (rotation-invariant mass scale).
  * The linear LF/WF response is  eta^/y = w_c (s^2 + 2 lam w0 s + w0^2) / ((s^2 + 2 zeta_n w0 s + w0^2)(s + w_c)):
  * a notch of depth lam / zeta_n at w0 and a first-order low pass at w_c.
+ * Explicit gains (bit i of explicit_gains): DOF i takes K11, K12, K2 as configured (e.g. a steady-state Kalman
+ * design, tools/nav_gain_trial.py), with K3 = m k3, K4 = m k4 and T_b as above; zeta_n and omega_c are not read for
+ * it, and the passivity ordering is replaced by the stability of the DOF's whole linearised error loop (below).
+ * Such a gain is a per-sample gain (a Kalman gain L at its design rate, K = L / dt): each accepted sample of the
+ * DOF is injected with h = dt, whatever the interval since the previous one.
  *
  * Discretisation at the control period dt (docs/deviations.md D-NAV-1): the wave and bias dynamics are advanced
  * exactly (Phi = expm(A_w dt), beta = exp(-dt / T_b), computed once at init); the kinematics and kinetics by
@@ -24,7 +29,14 @@
  * accepted, as an Euler step of length h = min(n, n_corr_max) dt, n the periods since the previous accepted sample
  * of that kind (so a 2 Hz GNSS gets the same loop gain per second as a 10 Hz one). Between samples the estimator
  * predicts from the model and tau_T. dp_nav_check proves, with a Jury test on the discrete wave/position loop,
- * that every constant sample interval n dt, n = 1 .. DP_NAV_CHECK_N, gives a stable loop.
+ * that every constant sample interval n dt, n = 1 .. DP_NAV_CHECK_N, gives a stable loop. For a DOF with explicit
+ * gains it proves instead that the DOF's five-state error loop x = (xi1, xi2, eta, nu, b), linearised at psi = 0
+ * with the diagonal of M^-1 and D, G_n = A^n (I - dt K C), is stable for every constant interval up to its kind's
+ * staleness, n = 1 .. min(DP_NAV_CHECK_N, ceil(stale_s / dt)): ||G_n^(2^20)||_inf < 1/2 (by 20 squarings), which
+ * implies a spectral radius below 1 and, unlike a characteristic polynomial, keeps its meaning in float32 for the
+ * slow poles of a bias loop (a loop slower than about 1e6 samples is refused). A fixed per-sample gain cannot be
+ * stable for every interval (between samples eta, nu, b integrate open loop); slower than the staleness limit the
+ * kind is flagged stale and re-acquires, which the check does not cover (docs/nav.md).
  *
  * Per call (dp_nav_step), in this order, all at sample k:
  *   1. refuse the call (state unchanged except one refusal counter) for a non-finite or out-of-range flagged
@@ -43,7 +55,8 @@
  * Cost per dp_nav_step: 2 sin + 2 cos (rotation before and after the correction), 3 dp_wrap_pi (1 floor each),
  * no sqrt (the gate compares squares), 3 3x3 mat-vec and about 100 further multiply-adds; no loop longer than
  * DP_DOF (measured: about 1,300 host instructions per call, docs/nav.md). dp_nav_check/init (cold): 6 pow (for
- * exp), 6 sin, 6 cos, 6 sqrt and at most 3 DP_NAV_CHECK_N Jury tests (about 60 flops each).
+ * exp), 6 sin, 6 cos, 6 sqrt and at most 3 DP_NAV_CHECK_N Jury tests (about 60 flops each); per DOF with explicit
+ * gains instead DP_NAV_CHECK_N x (DP_NAV_CHECK_SQ + 2) 5x5 matrix products (about 2,800 multiply-adds per n).
  */
 #ifndef DP_NAV_H
 #define DP_NAV_H
@@ -53,6 +66,8 @@
 
 /** Largest sample interval (in control periods) covered by the stability check of dp_nav_check. */
 #define DP_NAV_CHECK_N 64u
+/** Squarings of the explicit-gain stability check: ||G^(2^DP_NAV_CHECK_SQ)||_inf < 1/2 (dp_nav_check). */
+#define DP_NAV_CHECK_SQ 20u
 
 /** Where the controller's eta and nu come from. */
 typedef enum {
@@ -105,6 +120,11 @@ typedef struct {
     dp_real_t corr_dt_max_s;   /**< longest injection step h, s, in [dt, 64 dt] (default 0.5) */
     dp_real_t lag_max_s;       /**< largest accepted sample latency (dp_nav_meas_t *_lag_s), s, in [0, 10]
                                     (default 1); an older sample is refused as stale */
+    uint32_t explicit_gains;   /**< bit i (i < 3): DOF i takes K11, K12, K2 below instead of the passive ones
+                                    (zeta_n, omega_c unread; stability checked on the whole loop); default 0 */
+    dp_vec3_t K11;             /**< explicit wave injection into xi1, 1/s, |.| <= 1e3 (finite in every DOF) */
+    dp_vec3_t K12;             /**< explicit wave injection into xi2, 1/s, |.| <= 1e3 (finite in every DOF) */
+    dp_vec3_t K2;              /**< explicit position injection, 1/s, in (0, 1e3] for an explicit DOF */
 } dp_nav_cfg_t;
 
 /** One period's measurements. Only the fields whose flag is set are read. */
@@ -160,6 +180,7 @@ typedef struct {
     uint16_t run[2];            /**< consecutive in-gate samples while re-acquiring */
     uint8_t status_bits;        /**< internal: bit k kind k initialised, bit 2 + k kind k locked (not re-acquiring) */
     uint8_t mode;               /**< dp_nav_mode_t of the configuration */
+    uint8_t explicit_bits;      /**< explicit_gains of the configuration: those DOFs inject with h = dt */
     /* counters (saturating) */
     uint32_t n_accepted[2];     /**< samples used per kind (including the initialising one) */
     uint32_t n_rejected[2];     /**< samples rejected by the gate per kind */
@@ -172,7 +193,9 @@ typedef struct {
  * Validate cfg for a controller period dt_s with the vessel model (Minv computed). Pure.
  * MEASURED: only mode is checked. WAVE_FILTER: every field's range (dp_nav_cfg_t), Fossen's ordering
  * 1/T_b < k3/k4 < w0 < w_c, and the Jury stability of the discrete wave/position loop for every constant sample
- * interval n dt, n = 1 .. DP_NAV_CHECK_N (injection step min(n, n_corr_max) dt).
+ * interval n dt, n = 1 .. DP_NAV_CHECK_N (injection step min(n, n_corr_max) dt); a DOF with explicit gains
+ * (explicit_gains bit) instead: the ranges of w0, lam, T_b, k3, k4 and of its K11, K12, K2, and the stability of
+ * its five-state error loop for the same intervals (file comment). explicit_gains must have no bit above 2.
  * @return DP_OK; DP_ERR_INVAL (NULL, out of range, unstable); DP_ERR_NANINF (non-finite field).
  */
 dp_status_t dp_nav_check(const dp_nav_cfg_t *cfg, const dp_model_t *model, dp_real_t dt_s);

@@ -73,6 +73,10 @@ static void cfg_from_vec(dp_nav_cfg_t *c, const vec_t *v)
     c->stale_hdg_s = (dp_real_t)vec_param1(v, "stale_hdg_s");
     c->corr_dt_max_s = (dp_real_t)vec_param1(v, "corr_dt_max_s");
     c->lag_max_s = (dp_real_t)vec_param1(v, "lag_max_s");
+    c->explicit_gains = (uint32_t)vec_param1(v, "explicit_gains");
+    tu_set3(c->K11, vec_param(v, "K11", &n));
+    tu_set3(c->K12, vec_param(v, "K12", &n));
+    tu_set3(c->K2, vec_param(v, "K2", &n));
 }
 
 static double wrapd(double x)
@@ -181,6 +185,12 @@ static void test_nav_vectors_gen(void **state)
     run_sequence("tests/vectors/nav_gen.txt");
 }
 
+static void test_nav_vectors_explicit(void **state)
+{
+    (void)state;
+    run_sequence("tests/vectors/nav_explicit.txt");
+}
+
 /* ---- configuration ----------------------------------------------------------------------------------------- */
 
 static void test_nav_check(void **state)
@@ -249,6 +259,84 @@ static void test_nav_check(void **state)
     c.corr_dt_max_s = DP_R(0.1);
     c.omega_c_rad_s[0] = DP_R(2.75);
     assert_int_equal(dp_nav_check(&c, &m, dt), DP_OK);
+}
+
+/* Explicit gains: a Kalman design in yaw (tests/ref/nav_ref.py EXPLICIT_YAW) is accepted although it breaks the
+ * passivity ordering (k3/k4 = 0.13 > 1/T_b = 0.05 holds, but w_c and zeta_n are not read: set them invalid), the
+ * derived gains are the configured ones, and the whole-loop check refuses what would be unstable. */
+static void test_nav_check_explicit(void **state)
+{
+    dp_model_t m;
+    dp_nav_cfg_t base;
+    dp_nav_cfg_t c;
+    dp_nav_t nav;
+    const dp_real_t dt = DP_R(0.1);
+    (void)state;
+    paper_model(&m);
+    default_nav_cfg(&base);
+    base.explicit_gains = 4u;
+    base.K11[2] = DP_R(-4.754);
+    base.K12[2] = DP_R(1.623);
+    base.K2[2] = DP_R(3.008);
+    base.k3[2] = DP_R(0.1101);
+    base.k4[2] = DP_R(0.8492);
+    base.T_b_s[2] = DP_R(20.0);
+    base.zeta_n[2] = DP_R(0.0);        /* unread for an explicit DOF */
+    base.omega_c_rad_s[2] = DP_R(0.0); /* unread */
+    assert_int_equal(dp_nav_check(&base, &m, dt), DP_OK);
+    assert_int_equal(dp_nav_init(&nav, &base, &m, dt), DP_OK);
+    assert_true(nav.K11[2] == base.K11[2] && nav.K12[2] == base.K12[2] && nav.K2[2] == base.K2[2]);
+    assert_true(nav.K11[0] < DP_R(0.0) && nav.K2[0] == base.omega_c_rad_s[0]); /* DOF 0: passive, as before */
+    /* the same gains without the bit: the passive checks read zeta_n = w_c = 0 and refuse */
+    c = base;
+    c.explicit_gains = 0u;
+    assert_int_equal(dp_nav_check(&c, &m, dt), DP_ERR_INVAL);
+    /* the passivity ordering is not required of an explicit DOF: at T_b = 4.7 s (the fitted load time) k3 / k4 =
+     * 0.13 < 1 / T_b = 0.21 would be refused for a passive one; this loop is stable (numpy: spectral radius 0.988) */
+    c = base;
+    c.T_b_s[2] = DP_R(4.7);
+    assert_int_equal(dp_nav_check(&c, &m, dt), DP_OK);
+#define BAD(field, value, want)                                                                                     \
+    do {                                                                                                            \
+        c = base;                                                                                                   \
+        c.field = (value);                                                                                          \
+        assert_int_equal(dp_nav_check(&c, &m, dt), (want));                                                         \
+        assert_int_equal(dp_nav_init(&nav, &c, &m, dt), (want));                                                    \
+    } while (0)
+    BAD(explicit_gains, 8u, DP_ERR_INVAL);              /* no DOF 3 */
+    BAD(K2[2], DP_R(0.0), DP_ERR_INVAL);                /* K2 > 0 */
+    BAD(K2[2], DP_R(1.5e3), DP_ERR_INVAL);              /* K2 <= 1e3 */
+    BAD(K11[2], DP_R(-1.5e3), DP_ERR_INVAL);
+    BAD(K12[2], tu_nan(), DP_ERR_NANINF);
+    BAD(K11[0], tu_nan(), DP_ERR_NANINF);               /* read for finiteness even where unused */
+    BAD(k3[2], DP_R(0.0), DP_ERR_INVAL);
+    BAD(k4[2], DP_R(-0.1), DP_ERR_INVAL);
+    BAD(T_b_s[2], DP_R(0.5), DP_ERR_INVAL);
+    BAD(lambda[2], DP_R(0.95), DP_ERR_INVAL);
+    /* in range, but unstable loops (numpy spectral radius over n = 1 .. 10 in brackets): a fast position injection
+     * (K2 30: 2.36), a wave injection of the wrong sign (K12 -3: 1.04; K11 +4.754: 1.09), too much velocity or
+     * bias injection (k4 30: 1.24; k3 5: 1.20; k3 0.42: 1.04) */
+    BAD(K2[2], DP_R(30.0), DP_ERR_INVAL);
+    BAD(K12[2], DP_R(-3.0), DP_ERR_INVAL);
+    BAD(K11[2], DP_R(4.754), DP_ERR_INVAL);
+    BAD(k4[2], DP_R(30.0), DP_ERR_INVAL);
+    BAD(k3[2], DP_R(5.0), DP_ERR_INVAL);
+    BAD(k3[2], DP_R(0.42), DP_ERR_INVAL);
+#undef BAD
+    /* K2 15 is still stable (0.995) */
+    c = base;
+    c.K2[2] = DP_R(15.0);
+    assert_int_equal(dp_nav_check(&c, &m, dt), DP_OK);
+    /* explicit in north too (bits 0 and 2): the yaw design's wave gains with the default k3, k4, T_b, checked on
+     * the position's intervals n = 1 .. 20 (stale_pos_s 2 s): stable (0.998) */
+    c = base;
+    c.explicit_gains = 5u;
+    c.K11[0] = DP_R(-4.754);
+    c.K12[0] = DP_R(1.623);
+    c.K2[0] = DP_R(3.008);
+    assert_int_equal(dp_nav_check(&c, &m, dt), DP_OK);
+    assert_int_equal(dp_nav_init(&nav, &c, &m, dt), DP_OK);
+    assert_int_equal(nav.explicit_bits, 5);
 }
 
 /* ---- behaviour ---------------------------------------------------------------------------------------------- */
@@ -647,7 +735,9 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_nav_vectors_seq),
         cmocka_unit_test(test_nav_vectors_gen),
+        cmocka_unit_test(test_nav_vectors_explicit),
         cmocka_unit_test(test_nav_check),
+        cmocka_unit_test(test_nav_check_explicit),
         cmocka_unit_test(test_nav_outlier_rejected),
         cmocka_unit_test(test_nav_dropout_prediction),
         cmocka_unit_test(test_nav_heading_wrap),

@@ -302,7 +302,7 @@ NAV_CNT = {"n_pos_acc": ("n_accepted", 0), "n_pos_rej": ("n_rejected", 0), "n_hd
            "n_ref_rng": ("n_refused_range", None)}
 
 
-@pytest.mark.parametrize("name", ["nav_seq.txt", "nav_gen.txt"])
+@pytest.mark.parametrize("name", ["nav_seq.txt", "nav_gen.txt", "nav_explicit.txt"])
 def test_nav_vectors(core: ModuleType, name: str) -> None:
     """Free run of dp_nav_step over the reference sequence: status, flags and counters equal; estimates within
     1e-9 (double) / 2e-4 (positions, bias) and 1e-3 (velocities) (float) of each quantity's scale, as test_nav.c."""
@@ -311,8 +311,9 @@ def test_nav_vectors(core: ModuleType, name: str) -> None:
     m = model(core, p)
     cfg = ffi.new("dp_nav_cfg_t *")
     cfg.mode = lib.DP_NAV_MODE_WAVE_FILTER
-    for k in ("omega0_rad_s", "lambda", "zeta_n", "omega_c_rad_s", "T_b_s", "k3", "k4"):
+    for k in ("omega0_rad_s", "lambda", "zeta_n", "omega_c_rad_s", "T_b_s", "k3", "k4", "K11", "K12", "K2"):
         setattr(cfg, k, [float(v) for v in p[k]])
+    cfg.explicit_gains = int(p["explicit_gains"][0])
     for k in ("gate_pos_m", "gate_pos_rate_m_s", "gate_hdg_rad", "gate_hdg_rate_rad_s", "stale_pos_s",
               "stale_hdg_s", "corr_dt_max_s", "lag_max_s"):
         setattr(cfg, k, float(p[k][0]))

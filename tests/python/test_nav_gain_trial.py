@@ -1,21 +1,23 @@
-"""tools/nav_gain_trial.py: Kalman gains written into the core's estimator, checked where the trial can be wrong.
+"""dp_nav's explicit gains (dp_nav.h) and tools/nav_gain_trial.py, which designs them, checked where they can be wrong.
 
-The trial's figures mean something only if the gains it writes are the ones it computed, in the units dp_nav uses,
-and reach the estimator of the run. So: the map from a per-measurement gain to dp_nav's coefficients inverts
-nav_bound's map of the configured gains exactly; a run given the configured coefficients back through the trial's
-path is the run without it, to the bit; and a run given the Kalman coefficients of the yaw axis estimates the
-heading better, by about what the bound's model predicts.
+- The stability check of an explicit-gain DOF (dp_nav_check: 20 squarings of each interval's loop matrix) is held
+  to numpy's eigenvalues of the same linearised loop, over random gains around a Kalman design.
+- The explicit path is the passive one when given the passive gains: the yaw axis's configured gains written as
+  explicit keys give the same run to the bit (the gyro samples every period, so h = dt in both).
+- The trial's Kalman yaw design reaches the estimator and sharpens the heading estimate by about the third the
+  bound's model predicts; the position estimate, not given new gains, stays.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from holdfast_sil import metrics, sim
-from holdfast_sil.link import InProcessLink
+from holdfast_sil.link import load_core
 from holdfast_sil.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
@@ -34,70 +36,102 @@ def world() -> dict:
     return nb.fit_world(SCN, None)
 
 
-def _run(sets: dict, coeffs: dict | None):
-    scn = load_scenario(SCN, sets)
-    link = InProcessLink(scn.ctrl_cfg, len(scn.specs))
-    try:
-        if coeffs is not None:
-            trial.set_coeffs(link, coeffs)
-        return sim.run(scn, link=link)
-    finally:
-        link.close()
-
-
-def _configured(world: dict) -> dict[int, tuple[float, ...]]:
-    """The configured gains through the trial's map: nav_bound's per-measurement gain, mapped back."""
-    M = np.asarray(world["M"], float)
+def loop_radius(cfg: dict, M: np.ndarray, D: np.ndarray, dt: float, i: int) -> float:
+    """Largest spectral radius of DOF i's explicit-gain error loop over the intervals dp_nav_check covers (up to the
+    kind's staleness), by numpy: A from nav_ref's exact wave transition, the kinetics' diagonal, h = dt."""
+    Minv = np.linalg.inv(M)
     mh = 0.5 * (M[0, 0] + M[1, 1])
-    out = {}
-    for i, mass in enumerate((mh, mh, M[2, 2])):
-        m = world["models"][i]
-        L = nb.passive_gain(world["nav"], i, m.dt, m.n_per, world["M"], world["D"])
-        out[i] = trial.coeffs_of_gain(L, m, world["nav"], mass)
-    return out
+    mass = (mh, mh, M[2, 2])[i]
+    w0, lam = cfg["omega0_rad_s"][i], cfg["lambda"][i]
+    A = np.zeros((5, 5))
+    A[:2, :2] = nav_ref.expm(np.array([[0.0, 1.0], [-w0 ** 2, -2.0 * lam * w0]]), dt)
+    A[2, 2], A[2, 3] = 1.0, dt
+    A[3, 3], A[3, 4] = 1.0 - dt * Minv[i, i] * D[i, i], dt * Minv[i, i]
+    A[4, 4] = math.exp(-dt / cfg["T_b_s"][i])
+    K = np.array([cfg["K11"][i], cfg["K12"][i], cfg["K2"][i], Minv[i, i] * mass * cfg["k4"][i],
+                  mass * cfg["k3"][i]])
+    C = np.array([0.0, 1.0, 1.0, 0.0, 0.0])
+    n_max = min(64, math.ceil((cfg["stale_pos_s"] if i < 2 else cfg["stale_hdg_s"]) / dt - 1e-9))
+    An, worst = np.eye(5), 0.0
+    for _ in range(n_max):
+        An = A @ An
+        worst = max(worst, float(max(abs(np.linalg.eigvals(An @ (np.eye(5) - dt * np.outer(K, C)))))))
+    return worst
 
 
-def test_the_gain_map_inverts_the_configured_gains(world: dict) -> None:
+@pytest.mark.parametrize("variant", ["double", "float"])
+def test_the_explicit_stability_check_agrees_with_numpys_eigenvalues(variant: str) -> None:
+    """Random yaw (and north) gains, log-uniform within a factor 10 of a Kalman design, signs kept: dp_nav_check
+    accepts exactly the stable ones, away from a band of 0.2 % around a unit spectral radius. Both verdicts occur."""
+    core = load_core(variant)
+    ffi, lib = core.ffi, core.lib
+    M, D, dt = nav_ref.M_PAPER, nav_ref.D_PAPER, 0.1
+    m = ffi.new("dp_model_t *")
+    for r in range(3):
+        for c in range(3):
+            m.M[r][c], m.D[r][c] = float(M[r, c]), float(D[r, c])
+    assert lib.dp_model_init(m) == lib.DP_OK
+    rng = np.random.default_rng(7)
+    seen = {True: 0, False: 0}
+    for _ in range(300):
+        i = int(rng.choice([0, 2]))
+        cfg = {k: list(v) if isinstance(v, list) else v for k, v in nav_ref.DEFAULT.items()}
+        for k, v in nav_ref.EXPLICIT_YAW.items():
+            cfg[k] = list(v) if isinstance(v, list) else v
+        for k in ("K11", "K12", "K2", "k3", "k4"):
+            cfg[k][i] = nav_ref.EXPLICIT_YAW[k][2] * 10.0 ** rng.uniform(-1.0, 1.0)
+        cfg["T_b_s"][i] = 10.0 ** rng.uniform(0.5, 3.0)
+        cfg["explicit_gains"] = 1 << i
+        rho = loop_radius(cfg, M, D, dt, i)
+        if abs(rho - 1.0) < 2e-3:
+            continue
+        c = ffi.new("dp_nav_cfg_t *")
+        c.mode = lib.DP_NAV_MODE_WAVE_FILTER
+        for k, v in cfg.items():
+            setattr(c, k, v)
+        got = lib.dp_nav_check(c, m, dt)
+        assert got == (lib.DP_OK if rho < 1.0 else lib.DP_ERR_INVAL), (i, rho, cfg)
+        seen[rho < 1.0] += 1
+    print(f"\n{variant}: {seen[True]} stable accepted, {seen[False]} unstable refused")
+    assert seen[True] >= 30 and seen[False] >= 30
+
+
+def test_the_passive_yaw_gains_written_as_explicit_give_the_same_run(world: dict) -> None:
     ref = nav_ref.Nav(cfg=world["nav"], M=world["M"], D=world["D"], dt=world["models"][0].dt)
-    for i, c in _configured(world).items():
-        np.testing.assert_allclose(c[:5], [ref.K11[i], ref.K12[i], ref.K2[i], ref.K3[i], ref.K4[i]], rtol=1e-12)
-
-
-def test_the_configured_coefficients_written_back_give_the_same_run(world: dict) -> None:
-    """The trial's path (InProcessLink, set_coeffs, sim.run) with the configured K's and beta is the plain run."""
-    sets = {"duration_s": 60.0}
-    plain = _run(sets, None)
-    link = InProcessLink(load_scenario(SCN, sets).ctrl_cfg, 4)
-    try:
-        own = {i: tuple(float(getattr(link.state.nav, n)[i]) for n in trial.COEFFS) for i in range(3)}
-    finally:
-        link.close()
-    # the map's K's agree with the state's to rounding: write the state's own, so the runs must agree to the bit
-    for i, c in _configured(world).items():
-        np.testing.assert_allclose(c[:5], own[i][:5], rtol=1e-12)
-    again = _run(sets, own)
+    nav = world["nav"]
+    over = {"config.nav.explicit_gains": 4, "config.nav.K11": [0.0, 0.0, float(ref.K11[2])],
+            "config.nav.K12": [0.0, 0.0, float(ref.K12[2])], "config.nav.K2": [0.0, 0.0, float(ref.K2[2])],
+            "config.nav.zeta_n": [nav["zeta_n"][0], nav["zeta_n"][1], 0.0]}  # unread for an explicit DOF
+    sets = {"duration_s": 120.0}
+    plain = sim.run(load_scenario(SCN, sets))
+    again = sim.run(load_scenario(SCN, {**sets, **over}))
     assert np.array_equal(plain.eta, again.eta) and np.array_equal(plain.out["tau_c"], again.out["tau_c"])
+    assert np.array_equal(plain.out["eta_hat"], again.out["eta_hat"])
 
 
-def test_kalman_yaw_coefficients_reach_the_estimator_and_sharpen_the_heading(world: dict) -> None:
-    """Seed 41, 250 s: the heading estimate's error p95 falls by about the third the bound's model predicts
-    (over seeds 41-90: 0.204 -> 0.139 deg, docs/nav.md); the position estimate, not given new gains, stays."""
+def test_kalman_yaw_gains_reach_the_estimator_and_sharpen_the_heading(world: dict) -> None:
+    """Seed 41, 250 s: the heading estimate's error p95 falls by about the third the bound's model predicts (over
+    seeds 41-90: 0.204 -> 0.147 deg at T_a 20 s, docs/nav.md); the position estimate stays."""
     sets = {"duration_s": 250.0}
-    base = metrics.at_sea_of(_run(sets, None))["estimate_err_p95"]
-    k = metrics.at_sea_of(_run(sets, trial.kalman_coeffs(world, (2,))))["estimate_err_p95"]
+    base = metrics.at_sea_of(sim.run(load_scenario(SCN, sets)))["estimate_err_p95"]
+    over = trial.overrides(world["nav"], trial.kalman_design(world, (2,), 20.0))
+    k = metrics.at_sea_of(sim.run(load_scenario(SCN, {**sets, **over})))["estimate_err_p95"]
     print(f"\nestimate error p95: configured {base[0]:.3f} m {base[1]:.3f} deg, Kalman yaw {k[0]:.3f} m {k[1]:.3f} deg")
     assert k[1] < 0.8 * base[1]
     assert abs(k[0] - base[0]) < 0.15 * base[0]
 
 
-def test_the_coefficients_are_refused_outside_wave_filter_mode() -> None:
-    scn = load_scenario("case2-ftc-ado-ads-kchi-half")
-    link = InProcessLink(scn.ctrl_cfg, len(scn.specs))
-    try:
-        with pytest.raises(ValueError, match="WAVE_FILTER"):
-            trial.set_coeffs(link, {2: (0.0, 0.0, 1.0, 1.0, 1.0, 0.9)})
-    finally:
-        link.close()
+def test_the_design_keys_invert_nav_bounds_gain_map(world: dict) -> None:
+    """keys_of_gain of the configured yaw gains' per-measurement gain (nav_bound.passive_gain, h = dt at 10 Hz)
+    gives back the configured K11, K12, K2, k3, k4."""
+    m = world["models"][2]
+    assert m.n_per == 1
+    L = nb.passive_gain(world["nav"], 2, m.dt, m.n_per, world["M"], world["D"])
+    keys = trial.keys_of_gain(L, m)
+    ref = nav_ref.Nav(cfg=world["nav"], M=world["M"], D=world["D"], dt=m.dt)
+    np.testing.assert_allclose([keys[k] for k in ("K11", "K12", "K2")], [ref.K11[2], ref.K12[2], ref.K2[2]],
+                               rtol=1e-12)
+    np.testing.assert_allclose([keys["k3"], keys["k4"]], [world["nav"]["k3"][2], world["nav"]["k4"][2]], rtol=1e-12)
 
 
 @pytest.mark.parametrize("argv, msg", [

@@ -43,8 +43,12 @@ DEFAULT = {
     "omega_c_rad_s": [0.77, 0.77, 0.77], "T_b_s": [1000.0, 1000.0, 1000.0], "k3": [0.003, 0.003, 0.003],
     "k4": [0.1, 0.1, 0.1], "gate_pos_m": 5.0, "gate_pos_rate_m_s": 0.2, "gate_hdg_rad": 0.17453292519943295,
     "gate_hdg_rate_rad_s": 0.005, "reacq_n": 3, "stale_pos_s": 2.0, "stale_hdg_s": 1.0, "corr_dt_max_s": 0.5,
-    "lag_max_s": 1.0,
+    "lag_max_s": 1.0, "explicit_gains": 0, "K11": [0.0, 0.0, 0.0], "K12": [0.0, 0.0, 0.0], "K2": [0.0, 0.0, 0.0],
 }
+#: explicit yaw gains of a steady-state Kalman design (tools/nav_gain_trial.py on seagoing-hs25-est-pid, T_a 20 s,
+#: in dp_nav's units): the third vector file's
+EXPLICIT_YAW = {"explicit_gains": 4, "K11": [0.0, 0.0, -4.754], "K12": [0.0, 0.0, 1.623], "K2": [0.0, 0.0, 3.008],
+                "k3": [0.003, 0.003, 0.1101], "k4": [0.1, 0.1, 0.8492], "T_b_s": [1000.0, 1000.0, 20.0]}
 
 
 def f32(x):
@@ -102,10 +106,14 @@ class Nav:
         w0, lam, z, wc = (np.asarray(c[k], dtype=float) for k in ("omega0_rad_s", "lambda", "zeta_n",
                                                                    "omega_c_rad_s"))
         self.phi = [expm(np.array([[0.0, 1.0], [-w0[i] ** 2, -2.0 * lam[i] * w0[i]]]), self.dt) for i in range(3)]
-        # passive gains (Fossen 2011, 11.4.2)
+        # passive gains (Fossen 2011, 11.4.2); a DOF of explicit_gains takes its K11, K12, K2 as configured
         self.K11 = -2.0 * (z - lam) * wc / w0
         self.K12 = 2.0 * w0 * (z - lam)
         self.K2 = wc.copy()
+        self.explicit = int(c.get("explicit_gains", 0))
+        for i in range(3):
+            if self.explicit >> i & 1:
+                self.K11[i], self.K12[i], self.K2[i] = (float(c[k][i]) for k in ("K11", "K12", "K2"))
         self.K3 = m * np.asarray(c["k3"], dtype=float)
         self.K4 = m * np.asarray(c["k4"], dtype=float)
         self.beta = np.exp(-self.dt / np.asarray(c["T_b_s"], dtype=float))
@@ -230,6 +238,10 @@ class Nav:
             use_hdg = self._gate("hdg", e2 * e2, fo)
             if use_hdg:
                 w[2] = min(1 if use_hdg == 2 else self.hdg_n, self.n_corr) * self.dt * e2
+        # a DOF with explicit (per-sample) gains injects with h = dt whatever the interval
+        for i in range(3):
+            if self.explicit >> i & 1 and (use_pos if i < 2 else use_hdg):
+                w[i] = self.dt * (e[i] if i < 2 else e2)
         et, nv, b, xi = self.eta.copy(), self.nu.copy(), self.b.copy(), self.xi.copy()
         if use_pos or use_hdg:
             R = reference.rot(et[2])
@@ -360,11 +372,11 @@ def truth(t: np.ndarray, psi0: float, seed: int) -> tuple[np.ndarray, np.ndarray
     return lf, wf
 
 
-def gen_seq(M, D, title: str, seed: int, steps: int, psi0: float, events: bool) -> str:
+def gen_seq(M, D, title: str, seed: int, steps: int, psi0: float, events: bool, over: dict | None = None) -> str:
     dt = 0.1
     # what both builds read; staleness limits off the multiples of dt so that no flag sits on a rounding boundary
-    cfg = {k: (int(v) if k == "reacq_n" else f32(v)) for k, v in {**DEFAULT, "stale_pos_s": 2.05,
-                                                                   "stale_hdg_s": 1.05}.items()}
+    cfg = {k: (int(v) if k in ("reacq_n", "explicit_gains") else f32(v))
+           for k, v in {**DEFAULT, "stale_pos_s": 2.05, "stale_hdg_s": 1.05, **(over or {})}.items()}
     nav = Nav(cfg, np.asarray(M, float), np.asarray(D, float), dt)
     t = np.arange(steps) * dt
     lf, wf = truth(t, psi0, seed)
@@ -413,6 +425,8 @@ def all_files() -> dict[str, str]:
         "nav_seq.txt": gen_seq(M_PAPER, D_PAPER, "paper ship, heading through +-pi, outlier, jump, dropout, refusals",
                                11, 800, 3.0, True),
         "nav_gen.txt": gen_seq(M_GEN, D_PAPER, "non-diagonal M, no events", 12, 400, -0.5, False),
+        "nav_explicit.txt": gen_seq(M_PAPER, D_PAPER, "paper ship, explicit (Kalman-designed) yaw gains, events",
+                                    13, 800, 3.0, True, EXPLICIT_YAW),
     }
 
 
