@@ -143,3 +143,29 @@ def test_cli_refuses_bad_arguments(argv: list[str], msg: str, capsys: pytest.Cap
         trial.main([SCN, *argv])
     assert exc.value.code == 2
     assert msg in capsys.readouterr().err
+
+
+def test_the_kalman_scenario_carries_the_trials_design(world: dict) -> None:
+    """seagoing-hs25-est-pid-kalman's [config.nav] yaw keys are the trial's design at T_a 20 s (to its 6 digits); the
+    position axes keep the configured passive gains."""
+    nav = load_scenario(SCN + "-kalman").ctrl_cfg["nav"]
+    design = trial.kalman_design(world, (2,), 20.0)[2]
+    assert nav["explicit_gains"] == 4
+    for k in trial.KEYS:
+        assert nav[k][2] == pytest.approx(design[k], rel=1e-5), k
+        assert nav[k][:2] == world["nav"].get(k, [0.0, 0.0, 0.0])[:2], k
+
+
+def test_the_kalman_scenario_holds_the_heading_closer_on_every_seed() -> None:
+    """Seeds 41-45: the Kalman yaw gains give the lower heading p95 in every sea, and a median within the issue's
+    0.5 deg (measured: 0.328-0.569 deg against 0.434-0.772; over seeds 41-90 a median of 0.436 against 0.570 deg,
+    docs/nav.md), with the heading estimate's error lower in every sea."""
+    base, kal = [], []
+    for s in range(41, 46):
+        base.append(metrics.at_sea_of(sim.run(load_scenario(SCN, {"seed": s}))))
+        kal.append(metrics.at_sea_of(sim.run(load_scenario(SCN + "-kalman", {"seed": s}))))
+    for b, k in zip(base, kal, strict=True):
+        assert k["heading_p95_deg"] < b["heading_p95_deg"]
+        assert k["estimate_err_p95"][1] < b["estimate_err_p95"][1]
+        assert k["footprint_p95_m"] < 1.2 * b["footprint_p95_m"]
+    assert float(np.median([k["heading_p95_deg"] for k in kal])) < 0.5

@@ -34,3 +34,18 @@ def test_without_the_pull_the_azimuths_line_up_and_the_heading_is_lost(name: str
     assert mh["azimuths_lined_up"] < 0.01
     assert mh["heading_p95_deg"] < 1.5
     assert mh["footprint_p95_m"] < 3.0
+
+
+def test_an_engage_with_the_azimuths_lined_up_can_lose_the_heading_and_a_spread_one_does_not() -> None:
+    """The pull keeps spread azimuths apart, but it does not part four that start together. The scenarios switch DP on
+    with every azimuth at 0 deg (lined up, resultant 1.0). In seed 123 (out of the survey's sample: seeds 91-140,
+    docs/nav.md "Kalman gains in yaw") the four turn together after the engage demand at their rate limit and the
+    PID loses the heading (measured: 19.6 deg p95, lined up 53 % of the window). The same sea engaged with the
+    azimuths at the pull's pattern holds it (0.56 deg). A DP engage must spread the azimuths before it takes the
+    demand; the core does not yet (docs/nav.md, "Not done")."""
+    name, seed = "seagoing-hs25-est-pid", 123
+    assert load_scenario(name).alpha0 == [0.0, 0.0, 0.0, 0.0]
+    together = metrics.at_sea_of(sim.run(load_scenario(name, {"seed": seed})))
+    spread = metrics.at_sea_of(sim.run(load_scenario(name, {"seed": seed, "initial.alpha_deg": [-30, 30, -150, 150]})))
+    assert together["azimuths_lined_up"] > 0.3 and together["heading_p95_deg"] > 5.0
+    assert spread["azimuths_lined_up"] < 0.01 and spread["heading_p95_deg"] < 1.0
