@@ -35,8 +35,8 @@ OPTIONAL = {"nav", "conseq"}
 #: the vessel file's SIL-only table (vessels.py): never part of dp_ctrl_cfg_t, removed by load()
 VESSEL_KEY = "vessel"
 #: integer (non-real) fields
-INTS = {"alloc_enable", "ads.enable", "alloc.n_thr", "alloc.max_iter", "alloc.thr.n_sectors", "nav.reacq_n", "nav.explicit_gains",
-        "conseq.enable", "conseq.n_iter", "conseq.iter_case"}
+INTS = {"alloc_enable", "ads.enable", "alloc.n_thr", "alloc.max_iter", "alloc.thr.n_sectors", "nav.reacq_n",
+        "nav.explicit_gains", "conseq.enable", "conseq.n_iter", "conseq.iter_case"}
 
 
 class ConfigError(ValueError):
