@@ -381,9 +381,11 @@ ALLOC_VARIANTS = ("case2-ftc-ado-ads-kchi-half-bias", "case2-ftc-ado-ads-kchi-ha
 #: the at-sea configuration in the budgeted set: realistic sensors through the core's estimator (WAVE_FILTER mode;
 #: the recordings carry meas_flags and the sample lags); its QPs meet heavier active-set iterations than the paper's.
 #: (scenario, overrides): the hs25 file pulls its azimuths toward an X pattern (D-SEA-6); the same sea with the
-#: paper's allocator cost is kept beside it, since its trajectories give the heavier per-iteration costs.
+#: paper's allocator cost is kept beside it, since its trajectories give the heavier per-iteration costs. The
+#: PID law at sea with the estimator's explicit (Kalman-designed) yaw gains covers that law and that estimator path.
 AT_SEA: tuple[tuple[str, dict[str, Any]], ...] = (
-    ("seagoing-hs25-est", {}), ("seagoing-hs25-est", {"config.alloc.U_bias": 0.0}), ("seagoing-hs40-est", {}))
+    ("seagoing-hs25-est", {}), ("seagoing-hs25-est", {"config.alloc.U_bias": 0.0}), ("seagoing-hs40-est", {}),
+    ("seagoing-hs25-est-pid-kalman", {}))
 
 
 def main() -> int:
