@@ -38,7 +38,8 @@ NAV_BOUND_ARGS ?=
 nav-bound: $(PY_EXT)
 	$(PY) tools/nav_bound.py $(NAV_BOUND_SCN) $(NAV_BOUND_ARGS) --json $(BUILD)/nav-bound/$(NAV_BOUND_SCN).json
 
-# Kalman-designed estimator gains on trial (docs/nav.md "Kalman gains in yaw, on trial"): 100 runs, about 20 s.
+# Kalman-designed estimator gains (D-NAV-12) designed and tried over 50 seas beside the configured ones (docs/nav.md
+# "Kalman gains in yaw"): 100 runs, about 20 s.
 NAV_TRIAL_SCN ?= seagoing-hs25-est-pid
 NAV_TRIAL_ARGS ?=
 .PHONY: nav-gain-trial
