@@ -20,7 +20,7 @@ X_PATTERN = [-0.5235987755982988, 0.5235987755982988, -2.6179938779914944, 2.617
 @pytest.mark.parametrize(("name", "seed"), [("seagoing-hs25-est-pid", 44), ("seagoing-hs25-est", 46)])
 def test_without_the_pull_the_azimuths_line_up_and_the_heading_is_lost(name: str, seed: int) -> None:
     scn = load_scenario(name)
-    assert scn.ctrl_cfg["alloc"]["U_bias"] == 1.0 and scn.ctrl_cfg["alloc"]["f_bias_N"] == 0.0
+    assert scn.ctrl_cfg["alloc"]["U_bias"] == 20.0 and scn.ctrl_cfg["alloc"]["f_bias_N"] == 0.0
     assert scn.ctrl_cfg["alloc"]["alpha_bias_rad"] == pytest.approx(X_PATTERN)
     free = sim.run(load_scenario(name, {"seed": seed, "config.alloc.U_bias": 0.0}))
     held = sim.run(load_scenario(name, {"seed": seed}))
@@ -36,16 +36,20 @@ def test_without_the_pull_the_azimuths_line_up_and_the_heading_is_lost(name: str
     assert mh["footprint_p95_m"] < 3.0
 
 
-def test_an_engage_with_the_azimuths_lined_up_can_lose_the_heading_and_a_spread_one_does_not() -> None:
-    """The pull keeps spread azimuths apart, but it does not part four that start together. The scenarios switch DP on
-    with every azimuth at 0 deg (lined up, resultant 1.0). In seed 123 (out of the survey's sample: seeds 91-140,
-    docs/nav.md "Kalman gains in yaw") the four turn together after the engage demand at their rate limit and the
-    PID loses the heading (measured: 19.6 deg p95, lined up 53 % of the window). The same sea engaged with the
-    azimuths at the pull's pattern holds it (0.56 deg). A DP engage must spread the azimuths before it takes the
-    demand; the core does not yet (docs/nav.md, "Not done")."""
+def test_a_weak_pull_does_not_part_azimuths_that_start_together_and_the_shipped_one_does() -> None:
+    """The scenarios switch DP on with every azimuth at 0 deg (lined up, resultant 1.0). With U_bias = 1 (the weight
+    these files shipped before) the pull kept spread azimuths apart but did not part four that start together: in
+    seed 123 (outside the first survey's seeds 41-90) they turn together after the engage demand at their rate limit
+    and the PID loses the heading (measured: 19.6 deg p95, lined up 53 % of the window). The same sea holds it when
+    engaged with the azimuths at the pull's pattern (0.56 deg), and with the shipped U_bias = 20 from the lined-up
+    engage (0.56 deg, never lined up). Over seeds 41-240 U_bias 1 lost the PID's heading in 9 of 200 seas, U_bias 20
+    in none (docs/nav.md "Azimuths that line up")."""
     name, seed = "seagoing-hs25-est-pid", 123
     assert load_scenario(name).alpha0 == [0.0, 0.0, 0.0, 0.0]
-    together = metrics.at_sea_of(sim.run(load_scenario(name, {"seed": seed})))
-    spread = metrics.at_sea_of(sim.run(load_scenario(name, {"seed": seed, "initial.alpha_deg": [-30, 30, -150, 150]})))
+    weak = {"seed": seed, "config.alloc.U_bias": 1.0}
+    together = metrics.at_sea_of(sim.run(load_scenario(name, weak)))
+    spread = metrics.at_sea_of(sim.run(load_scenario(name, {**weak, "initial.alpha_deg": [-30, 30, -150, 150]})))
+    shipped = metrics.at_sea_of(sim.run(load_scenario(name, {"seed": seed})))
     assert together["azimuths_lined_up"] > 0.3 and together["heading_p95_deg"] > 5.0
     assert spread["azimuths_lined_up"] < 0.01 and spread["heading_p95_deg"] < 1.0
+    assert shipped["azimuths_lined_up"] < 0.01 and shipped["heading_p95_deg"] < 1.0
