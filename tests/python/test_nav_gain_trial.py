@@ -158,8 +158,9 @@ def test_the_kalman_scenario_carries_the_trials_design(world: dict) -> None:
 
 def test_the_kalman_scenario_holds_the_heading_closer_on_every_seed() -> None:
     """Seeds 41-45: the Kalman yaw gains give the lower heading p95 in every sea, and a median within the issue's
-    0.5 deg (measured: 0.328-0.569 deg against 0.434-0.772; over seeds 41-90 a median of 0.436 against 0.570 deg,
-    docs/nav.md), with the heading estimate's error lower in every sea."""
+    0.5 deg (measured: median 0.358 against 0.485 deg, the worst 0.56 against 0.73; over seeds 41-240 medians of
+    0.404-0.417 against 0.547-0.579 deg, docs/nav.md "Azimuths that line up"), with the heading estimate's error
+    lower in every sea."""
     base, kal = [], []
     for s in range(41, 46):
         base.append(metrics.at_sea_of(sim.run(load_scenario(SCN, {"seed": s}))))
