@@ -178,8 +178,8 @@ def test_pid_through_the_estimator_holds_the_heading_closer_than_the_papers_law(
     paper's law in seagoing-hs25-est, seeds 41-45, both with the scenarios' azimuth pull (D-SEA-6). Both hold the
     heading within 1.5 deg on every seed; the PID holds it closer as a median (measured 0.485 against 0.675 deg;
     0.40-0.73 against 0.51-0.72 deg, closer in 3 of the 5; over seeds 41-140 medians of 0.555 and 0.632 deg,
-    docs/nav.md "Azimuths that line up"). The position goal of 0.5 m is met by neither (docs/nav.md "The at-sea bound": no controller
-    can on these sensors), so only a loose position bound is asserted."""
+    docs/nav.md "Azimuths that line up"). The position goal of 0.5 m is met by neither (docs/nav.md "The at-sea
+    bound": no controller can on these sensors), so only a loose position bound is asserted."""
     seeds = range(41, 46)
     pid = [metrics.from_result(sim.run(load_scenario("seagoing-hs25-est-pid", {"seed": s})))["at_sea"]
            for s in seeds]
