@@ -193,6 +193,16 @@ static void test_nav_vectors_explicit(void **state)
 
 /* ---- configuration ----------------------------------------------------------------------------------------- */
 
+/* In the configuration tests: one field of base set to value, and both the check and init return want (the
+ * tests' own locals c, base, m, nav and dt). */
+#define BAD(field, value, want)                                                                                     \
+    do {                                                                                                            \
+        c = base;                                                                                                   \
+        c.field = (value);                                                                                          \
+        assert_int_equal(dp_nav_check(&c, &m, dt), (want));                                                         \
+        assert_int_equal(dp_nav_init(&nav, &c, &m, dt), (want));                                                    \
+    } while (0)
+
 static void test_nav_check(void **state)
 {
     dp_model_t m;
@@ -212,13 +222,6 @@ static void test_nav_check(void **state)
     assert_int_equal(dp_nav_check(&c, &m, dt), DP_OK);
     c.mode = (dp_nav_mode_t)2;
     assert_int_equal(dp_nav_check(&c, &m, dt), DP_ERR_INVAL);
-#define BAD(field, value, want)                                                                                     \
-    do {                                                                                                            \
-        c = base;                                                                                                   \
-        c.field = (value);                                                                                          \
-        assert_int_equal(dp_nav_check(&c, &m, dt), (want));                                                         \
-        assert_int_equal(dp_nav_init(&nav, &c, &m, dt), (want));                                                    \
-    } while (0)
     BAD(omega0_rad_s[0], DP_R(0.05), DP_ERR_INVAL);
     BAD(omega0_rad_s[1], DP_R(3.5), DP_ERR_INVAL);
     BAD(omega0_rad_s[2], tu_nan(), DP_ERR_NANINF);
@@ -248,7 +251,6 @@ static void test_nav_check(void **state)
     BAD(corr_dt_max_s, DP_R(7.0), DP_ERR_INVAL);  /* > 64 dt */
     BAD(lag_max_s, DP_R(-1.0), DP_ERR_INVAL);
     BAD(lag_max_s, DP_R(11.0), DP_ERR_INVAL);
-#undef BAD
     assert_int_equal(dp_nav_check(&base, &m, DP_R(0.0)), DP_ERR_INVAL);
     /* Jury: a fast cut-off with long injection steps is an unstable discrete loop and is refused */
     c = base;
@@ -296,13 +298,6 @@ static void test_nav_check_explicit(void **state)
     c = base;
     c.T_b_s[2] = DP_R(4.7);
     assert_int_equal(dp_nav_check(&c, &m, dt), DP_OK);
-#define BAD(field, value, want)                                                                                     \
-    do {                                                                                                            \
-        c = base;                                                                                                   \
-        c.field = (value);                                                                                          \
-        assert_int_equal(dp_nav_check(&c, &m, dt), (want));                                                         \
-        assert_int_equal(dp_nav_init(&nav, &c, &m, dt), (want));                                                    \
-    } while (0)
     BAD(explicit_gains, 8u, DP_ERR_INVAL);              /* no DOF 3 */
     BAD(K2[2], DP_R(0.0), DP_ERR_INVAL);                /* K2 > 0 */
     BAD(K2[2], DP_R(1.5e3), DP_ERR_INVAL);              /* K2 <= 1e3 */
@@ -322,7 +317,6 @@ static void test_nav_check_explicit(void **state)
     BAD(k4[2], DP_R(30.0), DP_ERR_INVAL);
     BAD(k3[2], DP_R(5.0), DP_ERR_INVAL);
     BAD(k3[2], DP_R(0.42), DP_ERR_INVAL);
-#undef BAD
     /* K2 15 is still stable (0.995) */
     c = base;
     c.K2[2] = DP_R(15.0);
@@ -338,6 +332,7 @@ static void test_nav_check_explicit(void **state)
     assert_int_equal(dp_nav_init(&nav, &c, &m, dt), DP_OK);
     assert_int_equal(nav.explicit_bits, 5);
 }
+#undef BAD
 
 /* ---- behaviour ---------------------------------------------------------------------------------------------- */
 
