@@ -263,8 +263,8 @@ static void test_nav_check(void **state)
     assert_int_equal(dp_nav_check(&c, &m, dt), DP_OK);
 }
 
-/* Explicit gains: a Kalman design in yaw (tests/ref/nav_ref.py EXPLICIT_YAW) is accepted although it breaks the
- * passivity ordering (k3/k4 = 0.13 > 1/T_b = 0.05 holds, but w_c and zeta_n are not read: set them invalid), the
+/* Explicit gains: a Kalman design in yaw (tests/ref/nav_ref.py EXPLICIT_YAW) is accepted with its w_c and zeta_n
+ * invalid (an explicit DOF does not read them), and also where it breaks the passivity ordering (T_b 4.7 s); the
  * derived gains are the configured ones, and the whole-loop check refuses what would be unstable. */
 static void test_nav_check_explicit(void **state)
 {
