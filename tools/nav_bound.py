@@ -326,15 +326,19 @@ def _fmt(out: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def fit_world_cli(ap: argparse.ArgumentParser, name: str, seed: int | None, items: list[str]) -> dict[str, Any]:
-    """fit_world for a command line: --set KEY=VALUE items parsed as holdfast-sil run does; a malformed item or a
-    refused scenario ends the program through ap.error (exit 2)."""
+def parse_sets(ap: argparse.ArgumentParser, items: list[str]) -> dict[str, Any]:
+    """--set KEY=VALUE items parsed as holdfast-sil run does; a malformed item ends the program (ap.error, exit 2)."""
     sets: dict[str, Any] = {}
     for kv in items:
         key, sep, val = kv.partition("=")
         if not sep or not key:
             ap.error(f"--set {kv!r}: expected KEY=VALUE")
         sets[key] = scnmod.parse_value(val)
+    return sets
+
+
+def fit_world_cli(ap: argparse.ArgumentParser, name: str, seed: int | None, sets: dict[str, Any]) -> dict[str, Any]:
+    """fit_world for a command line: a refused scenario ends the program through ap.error (exit 2)."""
     try:
         return fit_world(name, seed, sets)
     except scnmod.ScenarioError as exc:
@@ -351,7 +355,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mc-seed", type=int, default=1)
     ap.add_argument("--json", type=Path, default=None)
     a = ap.parse_args(argv)
-    world = fit_world_cli(ap, a.scenario, a.seed, a.sets)
+    world = fit_world_cli(ap, a.scenario, a.seed, parse_sets(ap, a.sets))
     out = analyse(world, a.steps, a.mc_seed)
     print(_fmt(out))
     if a.json is not None:

@@ -127,8 +127,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--dofs {a.dofs!r}: digits of 0, 1, 2, each at most once")
     if a.T_a is not None and not (math.isfinite(a.T_a) and a.T_a > 0.0):
         ap.error(f"--T-a {a.T_a}: a positive time, s")
-    world = nb.fit_world_cli(ap, a.scenario, a.fit_seed, a.sets)
-    sets = {k: nb.scnmod.parse_value(v) for k, _, v in (kv.partition("=") for kv in a.sets)}
+    sets = nb.parse_sets(ap, a.sets)
+    world = nb.fit_world_cli(ap, a.scenario, a.fit_seed, sets)
     design = kalman_design(world, tuple(int(c) for c in a.dofs), a.T_a)
     over = overrides(world["nav"], design)
     print(f"gain trial: {world['scenario']} (fit at seed {world['seed']}), seeds {a.seeds[0]}-{a.seeds[-1]}"

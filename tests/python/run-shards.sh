@@ -13,11 +13,12 @@ n=${3:-3}
 mkdir -p "$logdir"
 rm -f "$logdir"/realtime-*.log
 
-mapfile -t rt < <("$py" -m pytest -q -p no:cacheprovider --collect-only -m realtime tests/python | grep '::')
-if [ "${#rt[@]}" -eq 0 ]; then
-    echo "run-shards: no test is marked realtime (tests/conftest.py); refusing to run a silent shard" >&2
+if ! listing=$("$py" -m pytest -q -p no:cacheprovider --collect-only -m realtime tests/python 2>&1); then
+    echo "$listing"
+    echo "run-shards: collecting the real-time tests failed (or none is marked realtime, tests/conftest.py)" >&2
     exit 2
 fi
+mapfile -t rt < <(grep '::' <<<"$listing")
 [ "$n" -le "${#rt[@]}" ] || n=${#rt[@]}
 
 pids=()
