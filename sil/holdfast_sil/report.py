@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from . import metrics, plots, runner
-from .scenario import PAPER_SCENARIOS, load_scenario
+from .scenario import PAPER_SCENARIOS, SCENARIO_DIR, load_scenario
 from .sim import Result
 from .waves import peak_period_s
 
@@ -494,7 +494,10 @@ def discussion(runs: dict[str, Result], mets: dict[str, dict[str, Any]],
 #: seagoing scenario bases: BASE-raw.toml (realistic sensors fed raw, DP_NAV_MODE_MEASURED) and BASE-est.toml (through
 #: the core's estimator, DP_NAV_MODE_WAVE_FILTER); the ideal column is BASE-raw with sensors.ideal = true
 SEAGOING = ["seagoing-hs25", "seagoing-hs40", "seagoing-hs25-dropout", "seagoing-hs25-jump"]
-SEA_COLUMNS = ("ideal", "raw", "estimator")
+SEA_COLUMNS = ("ideal", "raw", "estimator", "pid-kalman")
+#: the fourth column, where a base has a BASE-est-pid-kalman file: the DP PID (D-LAW-6) through the estimator with
+#: Kalman-designed yaw gains (D-NAV-12), the configuration that meets the heading goal (docs/nav.md "Kalman gains")
+SEA_LABELS = {"pid-kalman": "estimator, DP PID + Kalman yaw gains"}
 #: the issue's goals for the Case 2 sea through the estimator
 GOAL_POS_M = 0.5
 GOAL_HDG_DEG = 0.5
@@ -511,6 +514,8 @@ def seagoing_jobs(bases: list[str], with_estimator: bool,
         out.append((b, "raw", f"{b}-raw", over))
         if with_estimator:
             out.append((b, "estimator", f"{b}-est", over))
+            if (SCENARIO_DIR / f"{b}-est-pid-kalman.toml").exists():
+                out.append((b, "pid-kalman", f"{b}-est-pid-kalman", over))
     return out
 
 
@@ -580,7 +585,9 @@ def seagoing_md(runs: dict[str, dict[str, Result]], mets: dict[str, dict[str, An
          "`case2-ftc-ado-ads-kchi-half`): **ideal** sensors (the paper: the law gets the true low-frequency state), "
          "realistic sensors fed **raw** to the law (`DP_NAV_MODE_MEASURED`: latest GNSS fix and gyro heading, nu by "
          "finite differences of the fixes, D-SEA-3), and realistic sensors through the core's **estimator** "
-         "(`DP_NAV_MODE_WAVE_FILTER`). Sensors: GNSS 1 Hz, 0.2 s latency, 0.2 m white noise, 0.3 m Gauss-Markov "
+         "(`DP_NAV_MODE_WAVE_FILTER`); where the scenario has one, a fourth column runs the DP PID (D-LAW-6) "
+         "through the estimator with Kalman-designed yaw gains (`BASE-est-pid-kalman`, D-NAV-12). Sensors: "
+         "GNSS 1 Hz, 0.2 s latency, 0.2 m white noise, 0.3 m Gauss-Markov "
          "bias (300 s); gyro 10 Hz, 0.05 deg; no velocity sensor (D-SEA-2). The hull oscillates with the "
          "first-order waves of the same sea (D-SEA-1) in what the sensors see; every index is taken on the "
          "low-frequency position of the eq. (1) hull, which DP controls, over the station-keeping window "
@@ -624,10 +631,11 @@ def seagoing_md(runs: dict[str, dict[str, Result]], mets: dict[str, dict[str, An
         L.append(f"{any_run.scenario.title.split(';')[0]} (waves from {sea.wave_from_deg:g} deg, Tp "
                  f"{peak_period_s(sea.T01_s):.3g} s); {any_run.scenario.duration_s:g} s run, indices from "
                  f"{cols[next(iter(cols))]['at_sea']['from_s']:g} s.\n")
-        L.append("| index | " + " | ".join(SEA_COLUMNS) + " |")
-        L.append("|---|" + "---|" * len(SEA_COLUMNS))
+        shown = [c for c in SEA_COLUMNS if c in cols or c in SEA_COLUMNS[:3]]
+        L.append("| index | " + " | ".join(SEA_LABELS.get(c, c) for c in shown) + " |")
+        L.append("|---|" + "---|" * len(shown))
         for label, fn in rows:
-            cells = [fn(cols[c]) if c in cols else "pending" for c in SEA_COLUMNS]
+            cells = [fn(cols[c]) if c in cols else "pending" for c in shown]
             if all(x in ("-", "pending") for x in cells):
                 continue
             L.append(f"| {label} | " + " | ".join(cells) + " |")
@@ -654,20 +662,11 @@ def seagoing_verdicts(base: str, cols: dict[str, Any]) -> list[str]:
                    "times the ideal-sensor run.")
     e = cols.get("estimator")
     if e is not None and r is not None and base == "seagoing-hs25":
-        ae, ar = e["at_sea"], r["at_sea"]
-        band_e = ae["wave_band"]["power_N2"] if ae["wave_band"] else [0.0]
-        band_r = ar["wave_band"]["power_N2"] if ar["wave_band"] else [1.0]
-        ratio = float(np.sum(band_e) / max(np.sum(band_r), 1e-12))
-        ideal = cols.get("ideal")
-        az_ok = ideal is not None and \
-            _mean(ae["azimuth_travel_deg_h"]) <= _mean(ideal["at_sea"]["azimuth_travel_deg_h"])
-        out.append(f"- Goals through the estimator: footprint {ae['footprint_p95_m']:.3g} m (goal <= {GOAL_POS_M:g}: "
-                   f"{'met' if ae['footprint_p95_m'] <= GOAL_POS_M else 'NOT met'}), heading "
-                   f"{ae['heading_p95_deg']:.3g} deg (goal <= {GOAL_HDG_DEG:g}: "
-                   f"{'met' if ae['heading_p95_deg'] <= GOAL_HDG_DEG else 'NOT met'}), wave-band thrust power "
-                   f"{ratio:.3g} of the raw-fed run's (goal <= {GOAL_BAND_RATIO:g}: "
-                   f"{'met' if ratio <= GOAL_BAND_RATIO else 'NOT met'}), azimuth travel "
-                   f"{'no higher than' if az_ok else 'HIGHER than'} with ideal sensors.")
+        out.append(_goals("- Goals through the estimator", e["at_sea"], r["at_sea"], cols.get("ideal")))
+        k = cols.get("pid-kalman")
+        if k is not None:
+            out.append(_goals("- Goals with the DP PID and Kalman-designed yaw gains (`seagoing-hs25-est-pid-kalman`)",
+                              k["at_sea"], r["at_sea"], cols.get("ideal")))
         out.append("- Where the gaps come from, run by run (the metric, the wave model, the law and the ADO on an "
                    "estimated velocity, the allocator): docs/nav.md \"Where the remaining gaps come from\".")
     if e is not None and e.get("event"):
@@ -678,6 +677,22 @@ def seagoing_verdicts(base: str, cols: dict[str, Any]) -> list[str]:
     if out:
         out.append("")
     return out
+
+
+def _goals(head: str, ae: dict[str, Any], ar: dict[str, Any], ideal: dict[str, Any] | None) -> str:
+    """The issue's four goals for one estimator column (ae) against the raw-fed (ar) and ideal runs."""
+    band_e = ae["wave_band"]["power_N2"] if ae["wave_band"] else [0.0]
+    band_r = ar["wave_band"]["power_N2"] if ar["wave_band"] else [1.0]
+    ratio = float(np.sum(band_e) / max(np.sum(band_r), 1e-12))
+    az_ok = ideal is not None and \
+        _mean(ae["azimuth_travel_deg_h"]) <= _mean(ideal["at_sea"]["azimuth_travel_deg_h"])
+    return (f"{head}: footprint {ae['footprint_p95_m']:.3g} m (goal <= {GOAL_POS_M:g}: "
+            f"{'met' if ae['footprint_p95_m'] <= GOAL_POS_M else 'NOT met'}), heading "
+            f"{ae['heading_p95_deg']:.3g} deg (goal <= {GOAL_HDG_DEG:g}: "
+            f"{'met' if ae['heading_p95_deg'] <= GOAL_HDG_DEG else 'NOT met'}), wave-band thrust power "
+            f"{ratio:.3g} of the raw-fed run's (goal <= {GOAL_BAND_RATIO:g}: "
+            f"{'met' if ratio <= GOAL_BAND_RATIO else 'NOT met'}), azimuth travel "
+            f"{'no higher than' if az_ok else 'HIGHER than'} with ideal sensors.")
 
 
 def write_seagoing(outdir: Path, n_jobs: int = 0, bases: list[str] | None = None,

@@ -173,3 +173,15 @@ def test_lined_up_fraction_counts_azimuths_that_point_one_way():
     assert metrics.lined_up_fraction(rows[[2]]) == 1.0
     assert metrics.lined_up_fraction(rows[[3]]) == 0.0
     assert metrics.lined_up_fraction(rows) == 0.5
+
+
+def test_the_at_sea_section_adds_the_kalman_pid_column_where_a_base_has_one():
+    """report.seagoing_jobs: the fourth column (the DP PID with Kalman-designed yaw gains, the configuration that
+    meets the heading goal) runs for seagoing-hs25, which has a -est-pid-kalman file, and not for seagoing-hs40,
+    which has none; never without the estimator."""
+    from holdfast_sil import report
+    cols = {(b, c) for b, c, _, _ in report.seagoing_jobs(["seagoing-hs25", "seagoing-hs40"], True)}
+    assert ("seagoing-hs25", "pid-kalman") in cols and ("seagoing-hs40", "pid-kalman") not in cols
+    assert {c for _, c, _, _ in report.seagoing_jobs(["seagoing-hs25"], False)} == {"ideal", "raw"}
+    jobs = {c: n for _, c, n, _ in report.seagoing_jobs(["seagoing-hs25"], True)}
+    assert jobs["pid-kalman"] == "seagoing-hs25-est-pid-kalman"
