@@ -170,3 +170,18 @@ def test_the_kalman_scenario_holds_the_heading_closer_on_every_seed() -> None:
         assert k["estimate_err_p95"][1] < b["estimate_err_p95"][1]
         assert k["footprint_p95_m"] < 1.2 * b["footprint_p95_m"]
     assert float(np.median([k["heading_p95_deg"] for k in kal])) < 0.5
+
+
+def test_the_kalman_scenarios_whole_coupled_loop_is_stable() -> None:
+    """dp_nav_check proves each explicit DOF on its own, with the diagonal of M^-1 and D. The shipped design must also
+    hold with the axes coupled: nav_ref.loop_matrix, the full 15-state estimator linearised at psi = 0 (a heading
+    sample every period, a position sample every n periods, the explicit DOF injected with h = dt), has a spectral
+    radius below 1 for every position interval up to stale_pos_s (measured: at most 0.9961, at n = 1); and the
+    firmware's check accepts the configuration."""
+    scn = load_scenario(SCN + "-kalman")
+    nav = scn.ctrl_cfg["nav"]
+    M, D = np.asarray(scn.ctrl_cfg["model"]["M"], float), np.asarray(scn.ctrl_cfg["model"]["D"], float)
+    n_stale = int(round(nav["stale_pos_s"] / scn.dt_s))
+    rho = [max(abs(np.linalg.eigvals(nav_ref.loop_matrix(nav, M, D, scn.dt_s, n)))) for n in range(1, n_stale + 1)]
+    assert max(rho) < 0.999, max(rho)
+    sim.run(load_scenario(SCN + "-kalman", {"duration_s": 1.0}))  # dp_ctrl_init refuses a configuration it rejects

@@ -285,8 +285,9 @@ def loop_matrix(cfg: dict, M, D, dt: float, n: int) -> np.ndarray:
     """The full estimator linearised at psi = 0 (15 states: xi 6, eta 3, nu 3, b 3), tau_T = 0, over one position
     sample interval of n periods with a heading sample every period (a 10 Hz gyro): the map from just before one
     position sample to just before the next, [A (I - dt K_h C_h)]^(m - 1) A (I - h K_p C_p - dt K_h C_h) with
-    m = n, h = min(n, n_corr) dt while n dt <= stale_pos_s; beyond it every sample arrives stale and only every
-    reacq_n-th is used, with the one-period step of a re-acquisition: m = n reacq_n, h = dt (dp_nav.h step 2)."""
+    m = n, h = min(n, n_corr) dt while n dt <= stale_pos_s (h = dt for a position DOF with explicit gains);
+    beyond it every sample arrives stale and only every reacq_n-th is used, with the one-period step of a
+    re-acquisition: m = n reacq_n, h = dt (dp_nav.h step 2)."""
     nav = Nav(cfg, np.asarray(M, float), np.asarray(D, float), dt)
     A = np.zeros((15, 15))
     for i in range(3):
@@ -307,14 +308,15 @@ def loop_matrix(cfg: dict, M, D, dt: float, n: int) -> np.ndarray:
     K[6:9, :] = np.diag(nav.K2)
     K[9:12, :] = nav.Minv @ np.diag(nav.K4)
     K[12:15, :] = np.diag(nav.K3)
-    KpCp = K[:, 0:2] @ C[0:2]
     KhCh = K[:, 2:3] @ C[2:3]
     if n * dt > cfg["stale_pos_s"]:
         m, h = n * int(cfg["reacq_n"]), dt
     else:
         m, h = n, min(n, nav.n_corr) * dt
+    # a position DOF with explicit (per-sample) gains injects with h = dt whatever the interval (D-NAV-12)
+    hp = np.diag([dt if nav.explicit >> i & 1 else h for i in range(2)])
     step_h = A @ (np.eye(15) - dt * KhCh)
-    return np.linalg.matrix_power(step_h, m - 1) @ A @ (np.eye(15) - h * KpCp - dt * KhCh)
+    return np.linalg.matrix_power(step_h, m - 1) @ A @ (np.eye(15) - K[:, 0:2] @ hp @ C[0:2] - dt * KhCh)
 
 
 def lf_response(cfg: dict, M, D, dt: float, omegas: np.ndarray, dof: int = 0, every: int = 1) -> np.ndarray:
