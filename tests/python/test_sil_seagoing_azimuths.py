@@ -10,6 +10,8 @@ vessel does.
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from holdfast_sil import metrics, sim
 from holdfast_sil.scenario import load_scenario
@@ -53,3 +55,31 @@ def test_a_weak_pull_does_not_part_azimuths_that_start_together_and_the_shipped_
     assert together["azimuths_lined_up"] > 0.3 and together["heading_p95_deg"] > 5.0
     assert spread["azimuths_lined_up"] < 0.01 and spread["heading_p95_deg"] < 1.0
     assert shipped["azimuths_lined_up"] < 0.01 and shipped["heading_p95_deg"] < 1.0
+
+
+@pytest.mark.parametrize(("name", "seed"), [("seagoing-hs40-est-pid", 73), ("seagoing-hs40-est", 87)])
+def test_in_hs4_without_the_pull_the_azimuths_line_up_and_the_pull_at_full_weight_holds(name: str, seed: int) -> None:
+    """Hs 4 m: the demand is above the default fade (25-50 % utilisation) much of the time. Without a pull the
+    azimuths line up in every sea (seeds 41-200); the hs40 files pull toward -30/30/-90/90 deg at U_bias 20 up to
+    100 % utilisation. Seeds 73 (PID) and 87 (the paper's law) are from the survey that chose it (docs/nav.md
+    "Azimuths that line up"; measured: 24.5 deg / 43 % lined up and 28.4 deg / 58 % without; 1.65 and 1.66 deg with)."""
+    scn = load_scenario(name)
+    alloc = scn.ctrl_cfg["alloc"]
+    assert alloc["U_bias"] == 20.0 and alloc["f_bias_N"] == 0.0
+    assert (alloc["bias_util_on"], alloc["bias_util_off"]) == (1.0, 2.0)
+    assert alloc["alpha_bias_rad"] == pytest.approx([-math.pi / 6, math.pi / 6, -math.pi / 2, math.pi / 2])
+    free = metrics.at_sea_of(sim.run(load_scenario(name, {"seed": seed, "config.alloc.U_bias": 0.0})))
+    held = metrics.at_sea_of(sim.run(load_scenario(name, {"seed": seed})))
+    assert free["azimuths_lined_up"] > 0.3 and free["heading_p95_deg"] > 10.0 and free["footprint_p95_m"] > 8.0
+    assert held["azimuths_lined_up"] < 0.05 and held["heading_p95_deg"] < 2.0 and held["footprint_p95_m"] < 4.5
+
+
+def test_in_hs4_the_hs25_pattern_loses_the_ideal_runs_heading_and_the_athwartships_one_holds_it() -> None:
+    """The hs25 files' pattern (aft pair at -150/150 deg) in Hs 4 m with ideal sensors, seed 41 (the report's sea):
+    an aft thruster is turned through 160 deg in a gust and the heading goes (measured 4.97 deg p95, 3.35 m); the
+    hs40 files' aft pair athwartships holds it (1.13 deg, 1.71 m)."""
+    hs25 = {"sensors.ideal": True, "config.alloc.alpha_bias_rad": X_PATTERN}
+    aft150 = metrics.at_sea_of(sim.run(load_scenario("seagoing-hs40-raw", hs25)))
+    shipped = metrics.at_sea_of(sim.run(load_scenario("seagoing-hs40-raw", {"sensors.ideal": True})))
+    assert aft150["heading_p95_deg"] > 4.0
+    assert shipped["heading_p95_deg"] < 1.5 and shipped["footprint_p95_m"] < 2.5
