@@ -222,12 +222,19 @@ static void set_alarm(dp_node_t *self, uint32_t bit, int on)
     self->alarms = on ? (self->alarms | bit) : (self->alarms & ~bit);
 }
 
+/** 1: the controller runs the navigation estimator (dp_nav.h, WAVE_FILTER): it gets samples, not a state. */
+static int est_mode(const dp_node_t *self)
+{
+    return self->cfg.ctrl.nav.mode == DP_NAV_MODE_WAVE_FILTER;
+}
+
 static void mon_nav_alarms(dp_node_t *self)
 {
     const dp_mon_t *m = &self->mon;
     set_alarm(self, DP_NODE_ALARM_NAV_JUMP, m->pos.jump || m->att.jump);
     set_alarm(self, DP_NODE_ALARM_NAV_FROZEN, m->pos.frozen || m->att.frozen);
-    set_alarm(self, DP_NODE_ALARM_NAV_DR, m->pos.rejecting || m->att.rejecting);
+    /* WAVE_FILTER: nothing is dead-reckoned (mon_nav_tick); the estimator's EST_STALE tells the gap */
+    set_alarm(self, DP_NODE_ALARM_NAV_DR, !est_mode(self) && (m->pos.rejecting || m->att.rejecting));
 }
 
 /** A well-formed position sample: DP_OK to use it, DP_ERR_RANGE if the monitor rejected it (counted). */
@@ -270,12 +277,15 @@ static dp_status_t mon_nav_att(dp_node_t *self, dp_real_t yaw, dp_real_t r, uint
 }
 
 /** Per tick, before the freshness check: while a source's samples are rejected and its dead reckoning is valid,
- *  the reckoned state stands in for it (and keeps it fresh); then the reckoning advances one period. */
+ *  the reckoned state stands in for it (and keeps it fresh); then the reckoning advances one period.
+ *  WAVE_FILTER: the reckoning never stands in. A reckoned state is not a measurement; the estimator predicts
+ *  a rejected sample's gap on its own model and raises its staleness (EST_STALE) at its own age (D-NODE-13). */
 static void mon_nav_tick(dp_node_t *self, uint64_t t_us)
 {
     dp_mon_t *m = &self->mon;
-    const int dr_pos = self->nav.have_pos && dp_mon_dr_valid(m, &m->pos, t_us);
-    const int dr_att = self->nav.have_att && dp_mon_dr_valid(m, &m->att, t_us);
+    const int own = !est_mode(self);
+    const int dr_pos = own && self->nav.have_pos && dp_mon_dr_valid(m, &m->pos, t_us);
+    const int dr_att = own && self->nav.have_att && dp_mon_dr_valid(m, &m->att, t_us);
     if (dp_node_navsel_count(self) > 1u) {
         dp_node_navsel_tick(self, t_us); /* two sources: their monitors and the selection */
         return;
@@ -560,12 +570,6 @@ dp_status_t dp_node_core_init(dp_node_t *self, const dp_node_cfg_t *cfg, uint64_
     self->mode_announced = DP_NODE_MODE_STANDBY;
     self->sign_time_trusted = (cfg->sign_timestamp0 != 0u) ? 1u : 0u;
     return DP_OK;
-}
-
-/** 1: the controller runs the navigation estimator (dp_nav.h, WAVE_FILTER): it gets samples, not a state. */
-static int est_mode(const dp_node_t *self)
-{
-    return self->cfg.ctrl.nav.mode == DP_NAV_MODE_WAVE_FILTER;
 }
 
 /** WAVE_FILTER engage: position and heading no older than the estimator's own stale_pos_s / stale_hdg_s (a 1 Hz

@@ -145,9 +145,13 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
                                   else "neither"))
         from .link import InProcessLink
         if not isinstance(link, InProcessLink):
-            raise RuntimeError(f"{scn.name}: controller.nav = 'wave_filter' runs in process only: over a wire "
-                               "transport the node derives meas_flags from its own nav input, and the world does not "
-                               "yet send nav only when a sensor sample is fresh (docs/sil.md, At sea)")
+            if not hasattr(link, "nav_samples"):
+                raise RuntimeError(f"{scn.name}: controller.nav = 'wave_filter' runs in process and over the "
+                                   f"lockstep wire transports (virtual, vcan); {type(link).__name__} does not send "
+                                   "nav as the sensors deliver it (docs/sil.md, At sea)")
+            # over a wire the node runs the estimator: the world sends each sample once, as it is delivered, and
+            # the node flags it (docs/node.md, "The navigation estimator in the node")
+            link.nav_samples = True
     wf_log = np.zeros((n_steps, 6)) if wm is not None else None
     ship = Vessel(scn.ctrl_cfg["model"]["M"], scn.ctrl_cfg["model"]["D"], scn.eta0, scn.nu0)
     thr = Thrusters(specs=scn.specs, faults=scn.faults, f=list(scn.f0), alpha=list(scn.alpha0))

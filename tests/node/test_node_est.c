@@ -42,6 +42,17 @@ static void nav_in(dp_node_t *n, int pos, int att, uint64_t t_us)
     }
 }
 
+/* One GNSS fix dlat_e7 north of the datum (a jumped receiver: 4500 e-7 deg = 50 m). */
+static void fix_at(dp_node_t *n, int32_t dlat_e7, uint64_t t_us)
+{
+    mavlink_message_t msg;
+    mavlink_status_t st;
+    memset(&st, 0, sizeof(st));
+    mavlink_msg_global_position_int_pack_status(42, 220, &st, &msg, (uint32_t)(t_us / 1000), TS_LAT0 + dlat_e7,
+                                                TS_LON0, 0, 0, 0, 0, 0, 0);
+    send(n, &msg, t_us);
+}
+
 /* STATUSTEXTs queued since the last call: 1 if one equals want. */
 static int statustext_seen(dp_node_t *n, const char *want)
 {
@@ -260,6 +271,58 @@ static void test_engage_with_a_1hz_fix(void **state)
     assert_int_equal(n->ctrl.nav.n_accepted[DP_NAV_POS], 1u); /* initialised from the latest fix */
 }
 
+/* A 50 m GNSS jump for 10 s: the node's jump gate refuses every jumped fix (NAV_JUMP) and none reaches the
+ * estimator, which the node's dead reckoning does not stand in for either (no NAV_DR): the estimator predicts,
+ * EST_STALE at its stale_pos_s, AUTO throughout; the fixes back on station re-acquire and both alarms clear. */
+static void test_jumped_fixes_are_refused_and_not_reckoned(void **state)
+{
+    (void)state;
+    dp_node_t *n;
+    uint64_t t = engaged(&n, 30000000u);
+    const uint32_t pos0 = n->ctrl.nav.n_accepted[DP_NAV_POS];
+    const uint32_t gate0 = n->ctrl.nav.n_rejected[DP_NAV_POS];
+    const uint32_t rej0 = n->n_nav_rejected;
+    const uint32_t held0 = n->n_nav_stale_ticks;
+    uint64_t t_stale = 0u;
+    int jump_text = 0;
+    for (unsigned k = 1; k <= 100; ++k) {
+        t += DT_US;
+        if ((k % 10u) == 0u) {
+            fix_at(n, 4500, t);
+        }
+        nav_in(n, 0, 1, t);
+        ts_fb_all(n, (uint8_t)(10 + k), NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+        assert_int_equal(n->ctrl_status, DP_OK);
+        assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
+        assert_false(n->alarms & DP_NODE_ALARM_NAV_DR);
+        if (k >= 10u) {
+            assert_true(n->alarms & DP_NODE_ALARM_NAV_JUMP);
+        }
+        if ((n->alarms & DP_NODE_ALARM_EST_STALE) && t_stale == 0u) {
+            t_stale = t;
+        }
+        jump_text |= statustext_seen(n, "nav jump rejected");
+    }
+    assert_true(jump_text);
+    assert_int_equal(n->n_nav_rejected - rej0, 10u);
+    assert_int_equal(n->ctrl.nav.n_accepted[DP_NAV_POS], pos0);      /* not one reckoned sample handed over */
+    assert_int_equal(n->ctrl.nav.n_rejected[DP_NAV_POS], gate0);     /* nor a jumped one */
+    assert_true(t_stale > 0u && t_stale <= t - 7u * 1000000u);       /* 2 s after the last good fix */
+    assert_int_equal(n->n_nav_stale_ticks, held0);
+    for (unsigned k = 1; k <= 50; ++k) { /* on station again at 1 Hz */
+        t += DT_US;
+        if ((k % 10u) == 0u) {
+            fix_at(n, 0, t);
+        }
+        nav_in(n, 0, 1, t);
+        ts_fb_all(n, (uint8_t)(k + 3u), NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+    }
+    assert_false(n->alarms & (DP_NODE_ALARM_NAV_JUMP | DP_NODE_ALARM_EST_STALE | DP_NODE_ALARM_NAV_DR));
+    assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -269,6 +332,7 @@ int main(void)
         cmocka_unit_test(test_gap_past_limit_holds_then_standby),
         cmocka_unit_test(test_no_bridge_is_the_measured_chain),
         cmocka_unit_test(test_engage_with_a_1hz_fix),
+        cmocka_unit_test(test_jumped_fixes_are_refused_and_not_reckoned),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,7 +1,8 @@
 """On a real SocketCAN vcan0 inside the test VM (make test-vcan; tools/vm/vm-run runs tests/vm/run-tests.sh).
 
 (a) the in-process node (cffi) over vcan0 with the SIL ship, lockstep: the same run as over python-can's virtual
-    bus, bit for bit (the handshake makes the kernel bus deterministic);
+    bus, bit for bit (the handshake makes the kernel bus deterministic), with the paper's sensors and with the
+    estimator in the node at sea;
 (b) holdfastd as its own process over vcan0 + UDP MAVLink, real time: it holds the ship on station, a ground
     station downloads the parameters, changes a gain and moves the setpoint, a drive stops answering mid-run,
     and on SIGTERM every thruster gets a zero-thrust command;
@@ -54,6 +55,25 @@ def test_a_inprocess_node_over_vcan0_equals_virtual():
     assert np.array_equal(rs.eta, rv.eta) and np.array_equal(rs.out["f_cmd_N"], rv.out["f_cmd_N"])
     assert cs["drive_cmd_ok"] == cv["drive_cmd_ok"] > 0 and cs["node_mode"] == 1
     assert cs["drive_cmd_crc"] == 0 and all(cs[f"node_thr{i}_n_fb_crc"] == 0 for i in range(4))
+
+
+def test_a_wave_filter_through_the_node_over_vcan0_equals_virtual():
+    """The estimator in the node at sea (seagoing-hs25-est: the sensors' samples sent as they are delivered): the
+    kernel bus gives the bits of python-can's virtual bus."""
+    scn = scenario.load_scenario("seagoing-hs25-est", {"duration_s": 30.0})
+    runs = {}
+    for kind in ("virtual", "socketcan"):
+        link = WireLink(scn.ctrl_cfg, len(scn.specs), "double", can_kind=kind,
+                        channel="vcan0" if kind == "socketcan" else None)
+        try:
+            runs[kind] = (sim.run(scn, link=link), link.counters(), int(link.node.node.ctrl.nav.n_accepted[0]))
+        finally:
+            link.close()
+    (rv, cv, av), (rs, cs, as_) = runs["virtual"], runs["socketcan"]
+    assert cs["drive_cmd_ok"] == cv["drive_cmd_ok"] > 0
+    print(f"\n(a) WAVE_FILTER through the node over vcan0: {as_} fixes taken by the estimator")
+    assert np.array_equal(rs.eta, rv.eta) and np.array_equal(rs.out["eta_hat"], rv.out["eta_hat"])
+    assert as_ == av >= 30 and cs["node_mode"] == 1 and cs["node_n_nav_rejected"] == 0
 
 
 def _can_receivers() -> int:

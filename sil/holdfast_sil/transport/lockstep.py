@@ -47,10 +47,21 @@ def _copy_out(dst: Any, src: Any, n_thr: int) -> None:
                  "e_v_tilde"):
         a, b = getattr(dst, name), getattr(src, name)
         a[0], a[1], a[2] = b[0], b[1], b[2]
+    for name in ("eta_hat", "nu_hat"):  # what the law ran on: the estimator's output in WAVE_FILTER mode
+        a, b = getattr(dst, name), getattr(src, name)
+        a[0], a[1], a[2] = b[0], b[1], b[2]
     dst.alloc_iter = src.alloc_iter
     dst.alloc_converged = src.alloc_converged
     dst.flags = src.flags
+    dst.nav_flags = src.nav_flags
 
+
+
+def fresh_samples(ci: Any) -> tuple[bool, bool]:
+    """(position, heading): which of the sensors' samples dp_ctrl_in_t.meas_flags marks as delivered this period
+    (DP_MEAS_POS, DP_MEAS_HDG; firmware/core/dp_ctrl.h)."""
+    flags = int(ci.meas_flags)
+    return bool(flags & 1), bool(flags & 2)
 
 
 class WireLink(ControllerLink):
@@ -119,6 +130,9 @@ class WireLink(ControllerLink):
         self.on_period: Callable[[float], None] | None = None
         #: pace exchange() to the wall clock (runs with an external ground station)
         self.realtime = realtime
+        #: send nav as the sensors deliver it (set by sim.run for controller.nav = "wave_filter"): each period's
+        #: last_in.meas_flags say which samples are new, and only those go on the wire (World.send_inputs)
+        self.nav_samples = False
         self._t0_wall: float | None = None
         self._closed = False
 
@@ -166,7 +180,7 @@ class WireLink(ControllerLink):
         # 1. world -> wire
         w.apply_faults(t)
         w.operate(t_wire, eta_d)
-        n_fb = w.send_inputs(t, t_wire, eta, nu, f_fb, alpha_fb)
+        n_fb = w.send_inputs(t, t_wire, eta, nu, f_fb, alpha_fb, fresh_samples(ci) if self.nav_samples else None)
         # 2. wire -> node, tick, node -> wire
         fb_ids = set(range(FB_ID0, FB_ID0 + self.n_thr))
         for m in self._recv_expected(self.node_bus, fb_ids, n_fb):

@@ -145,19 +145,28 @@ class World:
                 self._param_writes_done.add(i)
 
     def send_inputs(self, t: float, t_wire: float, eta: Sequence[float], nu: Sequence[float],
-                    f_fb: Sequence[float], alpha_fb: Sequence[float]) -> int:
+                    f_fb: Sequence[float], alpha_fb: Sequence[float],
+                    fresh: tuple[bool, bool] | None = None) -> int:
         """Feedback frames and nav for the state at world time t (stamped with the wire clock t_wire); returns
-        the number of feedback frames sent."""
+        the number of feedback frames sent.
+
+        fresh None: both nav messages every period (the paper's sensors: the state of every period). fresh
+        (pos, hdg): the sensors' samples as they arrive (sensors.py): GLOBAL_POSITION_INT only in a period a
+        GNSS fix was delivered, ATTITUDE only in one a heading was (a 1 Hz receiver sends once a second)."""
         n = self.drives.send_feedback(f_fb, alpha_fb)
+        if fresh is not None and not (fresh[0] or fresh[1]):
+            return n
         for s in range(len(self.navs)):
-            self._send_nav(s, t, t_wire, eta, nu)
+            self._send_nav(s, t, t_wire, eta, nu, fresh)
         return n
 
     def _active(self, kind: str, t: float, source: int) -> list[Any]:
         return [f for f in self.plan.active(kind, t) if f.source == source]
 
-    def _send_nav(self, s: int, t: float, t_wire: float, eta: Sequence[float], nu: Sequence[float]) -> None:
-        """GLOBAL_POSITION_INT + ATTITUDE of nav source s, with the plan's nav faults on that source."""
+    def _send_nav(self, s: int, t: float, t_wire: float, eta: Sequence[float], nu: Sequence[float],
+                  fresh: tuple[bool, bool] | None = None) -> None:
+        """GLOBAL_POSITION_INT + ATTITUDE of nav source s (fresh: only the messages whose sample is new), with
+        the plan's nav faults on that source."""
         nav = self.navs[s]
         if self._bias is not None:
             b = self._bias[s].at(t)
@@ -174,15 +183,21 @@ class World:
             if gnss and not both:
                 gpi = nav.messages(t_wire, *frozen)[0]
                 att = nav.messages(t_wire, eta, nu)[1]
-                nav.n_sent += 1
-                self.nav_link.write(nav.codec.pack(gpi) + nav.codec.pack(att))
+                self._write_nav(nav, [gpi, att], fresh)
                 return
             eta, nu = frozen
         else:
             self._nav_frozen[s] = None
         for f in self._active("nav_offset", t, s):
             eta = [float(eta[0]) + f.dx_m, float(eta[1]) + f.dy_m, float(eta[2])]
-        self.nav_link.write(nav.encode(t_wire, eta, nu))
+        self._write_nav(nav, nav.messages(t_wire, eta, nu), fresh)
+
+    def _write_nav(self, nav: NavSensor, msgs: list[Any], fresh: tuple[bool, bool] | None) -> None:
+        """GLOBAL_POSITION_INT, ATTITUDE (msgs) onto the nav link: both, or those fresh names."""
+        if fresh is not None:
+            msgs = [m for m, new in zip(msgs, fresh, strict=True) if new]
+        nav.n_sent += 1
+        self.nav_link.write(b"".join(nav.codec.pack(m) for m in msgs))
 
     def ready(self, eta_d: Sequence[float]) -> bool:
         """AUTO acknowledged and the setpoint on eta_d acknowledged."""

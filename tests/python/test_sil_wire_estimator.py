@@ -1,0 +1,157 @@
+"""The core's navigation estimator (WAVE_FILTER) in the node, closed loop over the wire (transport ``virtual``):
+the world sends each sensor sample once, as it is delivered (a GLOBAL_POSITION_INT per 1 Hz GNSS fix, an ATTITUDE
+per 10 Hz heading; pymavlink), the thrusters' feedback as CAN frames, and the ship moves on the commands that came
+back over CAN (docs/node.md "The navigation estimator in the node", docs/sil.md "At sea").
+
+What a fault does to the vessel through the node: a 10 s GNSS dropout and a 50 m GNSS jump, each against the same
+run in process (the core called directly with the sensors' own samples and lags).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pytest
+from holdfast_sil import metrics, sim
+from holdfast_sil.link import make_link
+from holdfast_sil.scenario import load_scenario
+
+MEAS_POS = 1 << 0                                                  # dp_ctrl.h meas_flags
+ALARM_NAV_STALE, ALARM_NAV_TIMEOUT = 1 << 0, 1 << 1                # dp_node.h
+ALARM_NAV_JUMP, ALARM_NAV_DR, ALARM_EST_STALE = 1 << 10, 1 << 12, 1 << 14
+MODE_AUTO = 1
+
+
+@dataclass
+class WireRun:
+    r: Any                  # sim.Result
+    t: np.ndarray           # node state after the period at t
+    alarms: np.ndarray
+    mode: np.ndarray
+    acc_pos: np.ndarray     # the estimator's accepted GNSS fixes (dp_nav_t.n_accepted[DP_NAV_POS])
+    counters: dict[str, int]
+    gate_rejected: int      # fixes the estimator's own gate refused
+    node_rejected: int      # nav samples the node refused (its jump gate)
+
+    @property
+    def fresh(self) -> np.ndarray:
+        """The periods the world delivered a GNSS fix in."""
+        return (np.asarray(self.r.info["inputs"]["meas_flags"], dtype=np.uint32) & MEAS_POS) != 0
+
+    def fixes(self, t0: float, t1: float) -> int:
+        return int(np.count_nonzero(self.fresh & (self.r.t > t0) & (self.r.t <= t1)))
+
+    def accepted(self, t0: float, t1: float) -> int:
+        """Fixes the estimator took after the periods in (t0, t1]."""
+        return int(self.acc_pos[np.searchsorted(self.t, t1)] - self.acc_pos[np.searchsorted(self.t, t0)])
+
+    def edges(self, bit: int) -> list[tuple[float, bool]]:
+        on = (self.alarms & bit) != 0
+        idx = np.nonzero(np.diff(on.astype(int)))[0] + 1
+        return [(float(self.t[i]), bool(on[i])) for i in idx]
+
+
+def _wire(name: str, duration_s: float) -> WireRun:
+    if sim.wave_filter_unavailable() is not None:
+        pytest.fail(sim.wave_filter_unavailable() or "")
+    scn = load_scenario(name, {"duration_s": duration_s})
+    link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs))
+    rows: list[tuple[float, int, int, int]] = []
+    node = link.node
+
+    def period(t: float) -> None:  # called before the period at t: the node as the period at t - dt left it
+        rows.append((t - link.dt_s, node.alarms, node.mode, int(node.node.ctrl.nav.n_accepted[0])))
+
+    link.on_period = period
+    try:
+        r = sim.run(scn, link=link)
+        period(r.t[-1] + link.dt_s)
+        nav = node.node.ctrl.nav
+        gate, rej = int(nav.n_rejected[0]), int(node.node.n_nav_rejected)
+    finally:
+        link.close()
+    a = np.array(rows)
+    return WireRun(r, a[1:, 0], a[1:, 1].astype(np.uint32), a[1:, 2].astype(int), a[1:, 3].astype(int),
+                   dict(r.counters), gate, rej)
+
+
+def _indices(r: Any) -> tuple[float, float, float]:
+    m = metrics.at_sea_of(r)
+    return m["footprint_p95_m"], m["heading_p95_deg"], m["estimate_err_p95"][0]
+
+
+def _lf_radius(r: Any) -> np.ndarray:
+    e = r.error()
+    return np.hypot(e[:, 0], e[:, 1])
+
+
+def _common(w: WireRun) -> None:
+    """AUTO every period, never a held tick or a refused step, and no dead reckoning handed to the estimator."""
+    assert np.all(w.mode == MODE_AUTO)
+    assert np.all(w.r.status == 0)
+    assert w.counters["node_n_nav_stale_ticks"] == 0
+    assert not np.any(w.alarms & (ALARM_NAV_STALE | ALARM_NAV_TIMEOUT | ALARM_NAV_DR))
+    assert w.counters["drive_cmd_stale"] == 0
+
+
+def test_through_the_node_each_sample_reaches_the_estimator_once_and_the_ship_holds_as_in_process() -> None:
+    w = _wire("seagoing-hs25-est", 250.0)
+    _common(w)
+    assert not np.any(w.alarms & (ALARM_EST_STALE | ALARM_NAV_JUMP))
+    # one GLOBAL_POSITION_INT per fix: the estimator takes every fix once, not the 10 Hz tick's copy of it
+    n_fix = w.fixes(100.0, 200.0)
+    assert n_fix == 100
+    assert w.accepted(100.0, 200.0) == n_fix
+    assert w.gate_rejected == 0 and w.node_rejected == 0
+    # the same sea, sensors and law in process: the wire (1e-7 deg positions, float32 heading, lag 0 at the node)
+    # moves the indices little
+    fp_w, hd_w, est_w = _indices(w.r)
+    fp_i, hd_i, est_i = _indices(sim.run(load_scenario("seagoing-hs25-est", {"duration_s": 250.0})))
+    assert abs(fp_w - fp_i) <= 0.15 * fp_i, (fp_w, fp_i)
+    assert abs(hd_w - hd_i) <= 0.15 * hd_i, (hd_w, hd_i)
+    assert abs(est_w - est_i) <= 0.15 * est_i, (est_w, est_i)
+
+
+def test_through_the_node_a_gnss_dropout_is_bridged_with_the_alarm_and_no_jump() -> None:
+    w = _wire("seagoing-hs25-dropout-est", 260.0)      # dropout 200-210 s
+    _common(w)
+    r = w.r
+    stale_s = float(r.scenario.ctrl_cfg["nav"]["stale_pos_s"])
+    t_last = float(r.t[w.fresh & (r.t < 200.0)].max())  # the period the last fix before the gap went out
+    assert w.fixes(200.0, 210.0) == 0
+    assert w.accepted(t_last, 210.0) == 0                # nothing took the fixes' place
+    edges = w.edges(ALARM_EST_STALE)
+    assert len(edges) == 2 and edges[0][1] and not edges[1][1], edges
+    assert t_last + stale_s - 1e-6 <= edges[0][0] <= t_last + stale_s + 0.2 + 1e-6, (edges, t_last)
+    assert 210.0 < edges[1][0] < 214.0, edges            # re-acquired on the third fix after the gap
+    # the ship: through the gap and the recovery about as in process, and the estimate does not jump on recovery
+    rad_w = _lf_radius(r)
+    r_i = sim.run(load_scenario("seagoing-hs25-dropout-est", {"duration_s": 260.0}))
+    win = (r.t >= 200.0) & (r.t < 230.0)
+    assert rad_w[win].max() <= _lf_radius(r_i)[win].max() + 0.3, (rad_w[win].max(), _lf_radius(r_i)[win].max())
+    step = np.hypot(*np.diff(np.asarray(r.out["eta_hat"])[:, :2], axis=0).T)
+    ts = r.t[1:]
+    before = step[(ts > 100.0) & (ts < 195.0)].max()
+    assert step[(ts > 210.0) & (ts < 216.0)].max() <= 1.5 * before, (step[(ts > 210.0) & (ts < 216.0)].max(), before)
+
+
+def test_through_the_node_a_50m_gnss_jump_is_refused_and_the_ship_stays() -> None:
+    w = _wire("seagoing-hs25-jump-est", 300.0)         # 50 m north, 250-260 s
+    _common(w)
+    r = w.r
+    jumped = w.fixes(250.0 - 1e-6, 260.0 - 1e-6)
+    assert jumped == 10
+    # the node's jump gate refuses every jumped fix and raises NAV_JUMP for the jump's length; the estimator
+    # gets none of them, nor a dead-reckoned stand-in, predicts, and says so (EST_STALE) until re-acquired
+    assert w.node_rejected == jumped and w.gate_rejected == 0
+    assert w.accepted(250.0, 260.0 - 1e-6) == 0
+    jump = w.edges(ALARM_NAV_JUMP)
+    assert len(jump) == 2 and 250.0 <= jump[0][0] <= 250.5 and 260.0 <= jump[1][0] <= 260.5, jump
+    est = w.edges(ALARM_EST_STALE)
+    assert len(est) == 2 and 251.0 < est[0][0] < 252.5 and 260.0 < est[1][0] < 264.0, est
+    # and the ship does not follow: the LF footprint over the jump and after it within the run's own scatter
+    rad = _lf_radius(r)
+    calm = rad[(r.t >= 150.0) & (r.t < 250.0)]
+    assert rad[(r.t >= 250.0) & (r.t < 290.0)].max() <= calm.max() + 0.5, (rad[(r.t >= 250.0)].max(), calm.max())
