@@ -36,7 +36,8 @@ typedef struct {
 } pdef_t;
 
 DP_STATIC_ASSERT(sizeof(dp_obs_kind_t) <= 4 && sizeof(dp_law_kind_t) <= 4 && sizeof(dp_phidot_mode_t) <= 4 &&
-                 sizeof(dp_theta_mode_t) <= 4 && sizeof(int) <= 4, int_fields_fit_4_bytes);
+                 sizeof(dp_theta_mode_t) <= 4 && sizeof(dp_nav_mode_t) <= 4 && sizeof(int) <= 4,
+                 int_fields_fit_4_bytes);
 DP_STATIC_ASSERT(sizeof(dp_node_cfg_t) < 65535u, cfg_offsets_fit_u16);
 
 #define OFF(fld) ((uint16_t)offsetof(dp_node_cfg_t, fld))
@@ -119,6 +120,17 @@ static const pdef_t k_params[] = {
     PR("MON_FREEZE_F", mon.freeze_f_N, 0.0f, 1e8f, 0u),
     PR("MON_DR_MAX_S", mon.dr_max_s, 0.0f, 600.0f, 0u),
     PR("MON_D_TAU", mon.d_tau_s, 0.1f, 1000.0f, 0u),
+    /* navigation estimator (dp_nav.h, D-NAV-*): the wave filter switched on in STANDBY, the sea's peak frequency
+     * entered by the operator (D-NAV-10: w0 = 2 pi / Tp), its low-pass, bias and velocity injections, the
+     * staleness alarm ages; dp_nav_check judges the set (w0 < w_c, Fossen's 1/T_b < k3/k4 < w0) */
+    P("EST_MODE", PT_INT, PF_COLD, ctrl.nav.mode, 0.0f, 1.0f), /* 1: DP_NAV_MODE_WAVE_FILTER */
+    PV3("EST_W0", ctrl.nav.omega0_rad_s, 0.1f, 3.0f, 0u),
+    PV3("EST_WC", ctrl.nav.omega_c_rad_s, 0.0f, 10.0f, 0u),
+    PV3("EST_K3", ctrl.nav.k3, 0.0f, 1e3f, 0u),
+    PV3("EST_K4", ctrl.nav.k4, 0.0f, 1e3f, 0u),
+    PR("EST_STALE_POS", ctrl.nav.stale_pos_s, 0.0f, 3600.0f, 0u),
+    PR("EST_STALE_HDG", ctrl.nav.stale_hdg_s, 0.0f, 3600.0f, 0u),
+    P("EST_MAX_MS", PT_U32MS, 0u, est_max_us, 0.0f, 600000.0f), /* the hold / STANDBY chain's delay (D-NODE-13) */
     /* observer, eqs. (7), (8), (16) */
     P("OBS_KIND", PT_INT, PF_COLD, ctrl.obs.kind, 0.0f, 2.0f),
     PV3("OBS_LD", ctrl.obs.L_d, 0.0f, 1e9f, 0u),

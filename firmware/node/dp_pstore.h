@@ -38,9 +38,10 @@
 
 #include "dp_node.h"
 
-/** Largest record image (header + payload), bytes. The default table (156 parameters) needs 4064 bytes. */
+/** Largest record image (header + payload), bytes. The default table (256 parameters) needs 6224 bytes, 6416 with
+ *  all DP_NODE_SIGN_STREAMS_MAX signing streams. */
 #ifndef DP_PSTORE_IMAGE_MAX
-#define DP_PSTORE_IMAGE_MAX 6144
+#define DP_PSTORE_IMAGE_MAX 7168
 #endif
 #if (DP_PSTORE_IMAGE_MAX < 512) || (DP_PSTORE_IMAGE_MAX > 65536)
 #error "DP_PSTORE_IMAGE_MAX must be in 512..65536"

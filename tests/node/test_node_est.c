@@ -323,6 +323,64 @@ static void test_jumped_fixes_are_refused_and_not_reckoned(void **state)
     assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
 }
 
+/* The operator's path (MAVLink parameters, docs/node.md): a node built MEASURED is switched to the wave filter in
+ * STANDBY (EST_MODE, cold), given the sea's peak frequency (EST_W0 below EST_WC, else refused and kept), engaged
+ * on a 1 Hz fix, and retuned in AUTO (EST_K4, hot: the gain re-derived, the estimate kept); EST_MODE is refused
+ * in AUTO and EST_MAX_MS sets the bridge. */
+static void test_the_estimator_is_switched_on_and_tuned_by_parameters(void **state)
+{
+    (void)state;
+    dp_node_cfg_t cfg;
+    uint64_t t = 1000u;
+    float v = 0.0f;
+    dp_node_default_cfg(&cfg);
+    assert_int_equal(cfg.ctrl.nav.mode, DP_NAV_MODE_MEASURED);
+    assert_int_equal(dp_node_init(&g_node, &cfg, t), DP_OK);
+    dp_node_t *n = &g_node;
+    assert_int_equal(dp_node_param_set(n, "EST_MODE", 1.0f), DP_OK);
+    assert_int_equal(n->ctrl.nav.mode, DP_NAV_MODE_WAVE_FILTER);
+    /* w0 must stay below w_c (dp_nav_check): refused, the old value kept */
+    assert_int_equal(dp_node_param_get(n, "EST_WC_X", &v, NULL), DP_OK);
+    const float wc0 = v;
+    assert_int_not_equal(dp_node_param_set(n, "EST_W0_X", wc0 + 0.05f), DP_OK);
+    assert_int_equal(dp_node_param_get(n, "EST_W0_X", &v, NULL), DP_OK);
+    assert_float_equal(v, 0.7, 1e-6);
+    /* a w_c the 0.5 s injection step cannot take (dp_nav_check's Jury test) is refused too */
+    assert_int_not_equal(dp_node_param_set(n, "EST_WC_X", 0.85f), DP_OK);
+    assert_float_equal(n->cfg.ctrl.nav.omega_c_rad_s[0], wc0, 1e-6);
+    /* a shorter sea: T1 6.7 s, w0 = 4.85 / T1 */
+    assert_int_equal(dp_node_param_set(n, "EST_W0_X", 0.72f), DP_OK);
+    assert_float_equal(n->cfg.ctrl.nav.omega0_rad_s[0], 0.72, 1e-6);
+    assert_int_equal(dp_node_param_set(n, "EST_MAX_MS", 3000.0f), DP_OK);
+    assert_int_equal(n->cfg.est_max_us, 3000000u);
+    assert_int_not_equal(dp_node_param_set(n, "EST_MAX_MS", 700000.0f), DP_OK);
+    assert_int_equal(n->cfg.est_max_us, 3000000u);
+    for (unsigned k = 0; k < 10; ++k) { /* a 1 Hz fix and a 10 Hz heading */
+        t += DT_US;
+        nav_in(n, k == 0u, 1, t);
+        ts_fb_all(n, (uint8_t)k, NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+    }
+    assert_int_equal(dp_node_set_mode(n, DP_NODE_MODE_AUTO, t), DP_OK);
+    const uint32_t pos0 = n->ctrl.nav.n_accepted[DP_NAV_POS];
+    for (unsigned k = 1; k <= 20; ++k) {
+        t += DT_US;
+        nav_in(n, (k % 10u) == 0u, 1, t);
+        ts_fb_all(n, (uint8_t)(10 + k), NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+        assert_int_equal(n->ctrl_status, DP_OK);
+    }
+    assert_int_equal(n->ctrl.nav.n_accepted[DP_NAV_POS] - pos0, 2u); /* the estimator runs: one per fix */
+    assert_int_equal(dp_node_param_set(n, "EST_MODE", 0.0f), DP_ERR_STATE);
+    assert_int_equal(n->ctrl.nav.mode, DP_NAV_MODE_WAVE_FILTER);
+    const double k4_0 = n->ctrl.nav.K4[2];
+    const dp_nav_est_t est0 = n->ctrl.nav.est;
+    assert_int_equal(dp_node_param_set(n, "EST_K4_N", 0.3f), DP_OK);
+    assert_float_equal(n->ctrl.nav.K4[2], 3.0 * k4_0, 1e-6 * k4_0); /* default 0.1 -> 0.3 per unit mass */
+    assert_memory_equal(&n->ctrl.nav.est, &est0, sizeof(est0));
+    assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -333,6 +391,7 @@ int main(void)
         cmocka_unit_test(test_no_bridge_is_the_measured_chain),
         cmocka_unit_test(test_engage_with_a_1hz_fix),
         cmocka_unit_test(test_jumped_fixes_are_refused_and_not_reckoned),
+        cmocka_unit_test(test_the_estimator_is_switched_on_and_tuned_by_parameters),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -155,3 +155,33 @@ def test_through_the_node_a_50m_gnss_jump_is_refused_and_the_ship_stays() -> Non
     rad = _lf_radius(r)
     calm = rad[(r.t >= 150.0) & (r.t < 250.0)]
     assert rad[(r.t >= 250.0) & (r.t < 290.0)].max() <= calm.max() + 0.5, (rad[(r.t >= 250.0)].max(), calm.max())
+
+
+def test_a_node_built_measured_runs_the_estimator_set_by_parameters_as_the_configured_one() -> None:
+    """What holdfastd and the board get: their built-in configuration (the paper's, MEASURED) and the scenario's
+    estimator set as node parameters (transport/params.py; EST_MODE last). MAVLink parameters are float32, so the
+    run is close to the node configured in double, not equal to it."""
+    from holdfast_sil import config as cfgmod
+    from holdfast_sil.transport.params import params_for
+    scn = load_scenario("seagoing-hs25-est", {"duration_s": 250.0})
+    params = params_for(scn.ctrl_cfg, cfgmod.DEFAULT_CONFIG, "the node")
+    assert list(params)[-1] == "EST_MODE" and params["EST_MODE"] == 1.0
+    assert {"EST_W0_X", "EST_WC_N", "EST_K4_N", "ALC_UBIAS", "THR4_ABIAS"} <= set(params)
+    link: Any = make_link("virtual", cfgmod.load(cfgmod.DEFAULT_CONFIG), len(scn.specs), node_params=params)
+    try:
+        r_p = sim.run(scn, link=link)
+        nav = link.node.node.ctrl.nav
+        assert int(nav.mode) == 1 and int(nav.n_rejected[0]) == 0
+        assert int(nav.n_accepted[0]) >= 250
+    finally:
+        link.close()
+    r_c = sim.run(scn, transport="virtual")
+    assert np.abs(r_p.eta - r_c.eta)[:, :2].max() < 0.2
+    fp_p, hd_p, _ = _indices(r_p)
+    fp_c, hd_c, _ = _indices(r_c)
+    assert abs(fp_p - fp_c) <= 0.1 * fp_c and abs(hd_p - hd_c) <= 0.1 * hd_c, (fp_p, fp_c, hd_p, hd_c)
+    # the same set refused as a whole if the estimator cannot take it: a w_c its injection step cannot follow
+    bad = load_scenario("seagoing-hs25-est", {"config.nav.omega_c_rad_s": [0.9, 0.9, 0.9]})
+    with pytest.raises(RuntimeError, match="EST_MODE"):
+        make_link("virtual", cfgmod.load(cfgmod.DEFAULT_CONFIG), len(bad.specs),
+                  node_params=params_for(bad.ctrl_cfg, cfgmod.DEFAULT_CONFIG, "the node"))

@@ -205,3 +205,31 @@ def test_c_candump_capture_decodes_with_cantools(daemon_run):
     st = [db.decode_message(NODE_STATUS_ID, d) for fid, d in frames if fid == NODE_STATUS_ID]
     assert any(s["MODE"] == 1 for s in st) and st[-1]["AVAIL_MASK"] == 0b0111
     assert n_by_id[FB_ID0 + 3] < n_by_id[FB_ID0]
+
+
+def test_d_holdfastd_runs_the_estimator_at_sea_switched_on_by_parameters():
+    """holdfastd, built MEASURED (config/holdfast.toml), runs seagoing-hs25-est: the scenario's estimator set
+    reaches it as node parameters (EST_MODE last, transport/params.py), the world sends each sensor sample once
+    as it is delivered, and the daemon's estimator takes one fix per GNSS sample."""
+    scn = scenario.load_scenario("seagoing-hs25-est", {"duration_s": 40.0})
+    link = DaemonLink(scn.ctrl_cfg, len(scn.specs), "double", program="holdfastd", can_kind="socketcan",
+                      channel="vcan0")
+    try:
+        assert list(link.params)[-1] == "EST_MODE" and link.params["EST_MODE"] == 1.0
+        res = sim.run(scn, link=link)
+        stats = link.stop(signal.SIGTERM)
+    finally:
+        link.close()
+    fixes = int(np.count_nonzero(np.asarray(res.info["inputs"]["meas_flags"]) & 1))
+    e = res.error()
+    d = np.hypot(e[:, 0], e[:, 1])
+    est = stats["nav_est"]
+    print(f"\n(d) holdfastd with its estimator over vcan0: {fixes} fixes sent, {est['n_accepted_pos']} taken, "
+          f"late periods {link.late} of {link.k}; max LF position error {d.max():.2f} m")
+    assert est["mode"] == 1 and est["n_rejected_pos"] == 0
+    # every fix once (plus those of the engage periods, the ship held), none twice per 10 Hz tick
+    assert fixes <= est["n_accepted_pos"] <= fixes + link.n_engage_periods
+    assert stats["node"]["mode"] == 1 and stats["node"]["n_nav_stale_ticks"] == 0
+    assert stats["node"]["n_param_set_rejected"] == 0 and stats["node"]["n_param_set_ok"] == len(link.params)
+    assert d.max() < 3.0                      # on station (in process: 1.77 m over these 40 s; docs/node.md)
+    assert link.late <= 0.25 * link.k

@@ -89,7 +89,7 @@ typedef struct {
 } holdfastd_stats_t;
 
 static dp_node_t g_node; /* static storage: about 20 KiB, the daemon's only large object */
-static dp_pstore_t g_store; /* the parameter store's state and image buffer (static, 6 KiB) */
+static dp_pstore_t g_store; /* the parameter store's state and image buffer (static, 7 KiB) */
 static dp_pstore_file_t g_store_file;
 static volatile sig_atomic_t g_stop;
 
@@ -378,6 +378,11 @@ static void write_stats(const char *path, const holdfastd_stats_t *st, const dp_
             (unsigned)n->n_param_set_ok, (unsigned)n->n_param_set_rejected, (unsigned)n->n_cmd_ok,
             (unsigned)n->n_cmd_rejected, (unsigned)n->n_mode_changes, (unsigned)n->n_time_backwards,
             (unsigned)n->ctrl.n_steps);
+    fprintf(f, "  \"nav_est\": {\"mode\": %u, \"n_accepted_pos\": %u, \"n_accepted_hdg\": %u, \"n_rejected_pos\": %u, "
+               "\"n_rejected_hdg\": %u},\n",
+            (unsigned)n->ctrl.nav.mode, (unsigned)n->ctrl.nav.n_accepted[DP_NAV_POS],
+            (unsigned)n->ctrl.nav.n_accepted[DP_NAV_HDG], (unsigned)n->ctrl.nav.n_rejected[DP_NAV_POS],
+            (unsigned)n->ctrl.nav.n_rejected[DP_NAV_HDG]);
     hfd_nmea_stats(f, n);
     fputs("  \"thrusters\": [", f);
     for (i = 0u; i < (unsigned)n->cfg.ctrl.alloc.n_thr; ++i) {

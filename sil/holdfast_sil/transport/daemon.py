@@ -25,7 +25,8 @@ from .can_bus import open_bus
 from .faults import WirePlan
 from .gcs import GroundStation
 from .mavlink import DEFAULT_DATUM, UdpLink
-from .world import World, run_node_params
+from .params import ordered, params_for
+from .world import World, fresh_samples, run_node_params
 
 REPO = Path(__file__).resolve().parents[3]
 BUILD = Path(os.environ.get("HOLDFAST_BUILD", REPO / "build"))
@@ -53,14 +54,19 @@ class DaemonLink(ControllerLink):
         self.core = load_core(variant)
         self.n_thr = n_thr
         self.dt_s = float(ctrl_cfg["dt_s"])
-        if check_config:  # D-TRN-5
-            differ = config_differences(ctrl_cfg)
-            if differ:
-                raise LinkError("the node process runs its built-in configuration (the vessel file it was built "
-                                "from, config/holdfast.toml unless built with VESSEL=...), but this "
-                                "run's controller configuration differs in " + ", ".join(differ[:8]) +
-                                ("..." if len(differ) > 8 else "") + ": pass them as node_params (parameters) "
-                                "or check_config=False")
+        # D-TRN-5: the node process runs its built-in configuration (the vessel file it was built from,
+        # config/holdfast.toml unless built with VESSEL=...); what this run changes goes in as node parameters, as
+        # an operator's changes would, and a difference no parameter sets is refused (check_config=False: not
+        # compared, the built-in configuration runs)
+        built = {}
+        if check_config:
+            from .. import config as cfgmod
+            built = params_for(ctrl_cfg, HOLDFASTD_CONFIG if HOLDFASTD_CONFIG.exists() else cfgmod.DEFAULT_CONFIG,
+                               "the node process")
+        #: the run's node parameters, in the order given to the process (the caller's win over the derived)
+        self.params = ordered({**built, **run_node_params(node_params, step_setpoint)})
+        #: send nav as the sensors deliver it (set by sim.run for controller.nav = "wave_filter", WireLink)
+        self.nav_samples = False
         self.ffi = self.core.ffi
         self.last_in = self.ffi.new("dp_ctrl_in_t *")
         self.last_out = self.ffi.new("dp_ctrl_out_t *")
@@ -85,8 +91,8 @@ class DaemonLink(ControllerLink):
             self.mav.peers.append(("127.0.0.1", self.node_port))
             args = ["--mav-bind", f"127.0.0.1:{self.node_port}", "--datum", f"{datum[0]:.7f},{datum[1]:.7f}",
                     "--stats", str(self.stats_path)]
-            for name, value in run_node_params(node_params, step_setpoint).items():
-                args += ["--param", f"{name}={value:g}"]
+            for name, value in self.params.items():
+                args += ["--param", f"{name}={value:.9g}"]
             if gcs:
                 host, port = _gcs_peer(gcs)
                 args += ["--mav-peer", f"{host}:{port}"]
@@ -174,7 +180,7 @@ class DaemonLink(ControllerLink):
         self.max_late_s = max(self.max_late_s, lateness)
         w.apply_faults(t)
         w.operate(t_wire, eta_d)
-        w.send_inputs(t, t_wire, eta, nu, f_fb, alpha_fb)
+        w.send_inputs(t, t_wire, eta, nu, f_fb, alpha_fb, fresh_samples(ci) if self.nav_samples else None)
         deadline = self.t0 + t_wire + self.dt_s
         fds: list[Any] = [self.mav.sock]
         try:

@@ -36,7 +36,7 @@ from .gcs import GroundStation
 from .mavlink import DEFAULT_DATUM, MemoryLink
 from .node import NodeCore
 from .thruster_drive import CMD_ID0, FB_ID0, NODE_STATUS_ID
-from .world import RefBias, World, nav_node_params, run_node_params
+from .world import RefBias, World, fresh_samples, nav_node_params, run_node_params
 
 T0_US = 1_000_000  # the node's clock at t = 0 of a lockstep run (any monotonic origin works)
 
@@ -55,13 +55,6 @@ def _copy_out(dst: Any, src: Any, n_thr: int) -> None:
     dst.flags = src.flags
     dst.nav_flags = src.nav_flags
 
-
-
-def fresh_samples(ci: Any) -> tuple[bool, bool]:
-    """(position, heading): which of the sensors' samples dp_ctrl_in_t.meas_flags marks as delivered this period
-    (DP_MEAS_POS, DP_MEAS_HDG; firmware/core/dp_ctrl.h)."""
-    flags = int(ci.meas_flags)
-    return bool(flags & 1), bool(flags & 2)
 
 
 class WireLink(ControllerLink):

@@ -41,22 +41,17 @@ from typing import Any
 import can
 
 from ..link import ControllerLink, LinkError, load_core
-from .daemon import BUILD, config_differences
+from .daemon import BUILD
 from .faults import WirePlan
 from .gcs import GroundStation
 from .mavlink import DEFAULT_DATUM, MavCodec, MemoryLink
-from .world import World, run_node_params
+from .params import ordered, params_for
+from .world import World, fresh_samples, run_node_params
 
 PIL_ELF = Path(os.environ.get("HOLDFAST_PIL_ELF", BUILD / "cross" / "cm4f" / "pil.elf"))
 PIL_SHIFT = int(os.environ.get("HOLDFAST_PIL_SHIFT", "7"))
 MACHINE = "mps2-an386"
 SYSCLK_HZ = 25_000_000  # SysTick clock of the mps2 machines
-
-#: controller configuration paths the board takes as node parameters (over MAVLink, before the first tick)
-PARAM_OF_PATH = {
-    "ads.K_chi[0]": "ADS_KCHI_X", "ads.K_chi[1]": "ADS_KCHI_Y", "ads.K_chi[2]": "ADS_KCHI_N",
-    "law.K_chi[0]": "ADS_KCHI_X", "law.K_chi[1]": "ADS_KCHI_Y", "law.K_chi[2]": "ADS_KCHI_N",
-}
 
 _K_FIELDS = ("k", "mav_tx", "can_tx", "cnt_rx", "cnt_tick", "cnt_tx", "status", "mode", "missed", "stack_hwm",
              "n_mav_rx", "n_can_rx", "n_lost", "n_refused")
@@ -85,20 +80,8 @@ class TickReport:
 def board_params(ctrl_cfg: dict[str, Any]) -> dict[str, float]:
     """Node parameters that turn the board's built-in configuration into ctrl_cfg; LinkError for a difference
     no parameter expresses (the board, like holdfastd, runs config/holdfast.toml)."""
-    out: dict[str, float] = {}
-    bad = []
     from .. import config as cfgmod
-    flat = dict(cfgmod.flatten(ctrl_cfg))
-    for path in config_differences(ctrl_cfg, cfgmod.DEFAULT_CONFIG):
-        name = PARAM_OF_PATH.get(path)
-        if name is None:
-            bad.append(path)
-        else:
-            out[name] = float(flat[path])
-    if bad:
-        raise LinkError("the board image runs its built-in configuration (config/holdfast.toml); this run differs "
-                        "in " + ", ".join(bad[:8]) + ", which no node parameter sets")
-    return out
+    return params_for(ctrl_cfg, cfgmod.DEFAULT_CONFIG, "the board image")
 
 
 #: absolute part of the metric tolerance (the relative part is the replay conformance's rtol, 1e-4,
@@ -207,7 +190,9 @@ class PilLink(ControllerLink):
         self.shift = PIL_SHIFT if shift is None else shift
         if not self.elf.exists():
             raise LinkError(f"{self.elf} is not built (make pil-image)")
-        self.params = {**board_params(ctrl_cfg), **run_node_params(node_params, step_setpoint)}
+        self.params = ordered({**board_params(ctrl_cfg), **run_node_params(node_params, step_setpoint)})
+        #: send nav as the sensors deliver it (set by sim.run for controller.nav = "wave_filter", WireLink)
+        self.nav_samples = False
         self.handshake_timeout_s = handshake_timeout_s
         self.engage_timeout_s = engage_timeout_s
         self.last_in = self.ffi.new("dp_ctrl_in_t *")
@@ -344,7 +329,8 @@ class PilLink(ControllerLink):
         # 1. world -> wire: feedback frames (python-can slcan -> UART1), nav and operator bytes (UART0), strobe
         w.apply_faults(t)
         w.operate(t_wire, eta_d)
-        self.can_sent += w.send_inputs(t, t_wire, eta, nu, f_fb, alpha_fb)
+        self.can_sent += w.send_inputs(t, t_wire, eta, nu, f_fb, alpha_fb,
+                                       fresh_samples(ci) if self.nav_samples else None)
         chunks = [end.read() for end in self._mav_ends]
         data = b"".join(chunks)
         if self._ext is not None and chunks[self._mav_ends.index(self._ext)]:

@@ -67,6 +67,13 @@ class _BiasStream:
         return self.b
 
 
+def fresh_samples(ci: Any) -> tuple[bool, bool]:
+    """(position, heading): which of the sensors' samples dp_ctrl_in_t.meas_flags marks as delivered this period
+    (DP_MEAS_POS, DP_MEAS_HDG; firmware/core/dp_ctrl.h)."""
+    flags = int(ci.meas_flags)
+    return bool(flags & 1), bool(flags & 2)
+
+
 def nav_node_params(nav_sources: int) -> dict[str, float]:
     """Node parameters that bind the world's nav references: none for one (the node takes nav from any
     component, its default), NAV_COMPID / NAV2_COMPID for two (docs/node.md, Two nav sources)."""
