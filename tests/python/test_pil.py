@@ -73,6 +73,35 @@ def test_pil_thruster_lost_matches_in_process_float() -> None:
     assert all(s["THRUST_SP"] == 0 and s["ENABLE"] == 0 for s in stops), stops
 
 
+def test_pil_runs_the_estimator_at_sea_and_bridges_a_gnss_dropout_bit_for_bit() -> None:
+    """The board, built MEASURED, switched to the wave filter by the scenario's EST_* parameters (EST_MODE last),
+    at sea with realistic sensors (each sample sent once, as delivered) and a 10 s GNSS dropout: the same bits as
+    the in-process float node configured directly, EST_STALE raised and cleared on the board as there, AUTO
+    throughout, no period missed."""
+    scn = load_scenario("seagoing-hs25-dropout-est", {"duration_s": 30.0, "sensors.gnss.dropouts": [[10.0, 20.0]]})
+    ref_link = WireLink(scn.ctrl_cfg, len(scn.specs), "float", can_kind="virtual", node_datum=False)
+    try:
+        ref = sim.run(scn, link=ref_link, variant="float")
+        ref_texts = [t for _, t in ref_link.world.op.statustexts]
+    finally:
+        ref_link.close()
+    link = _pil(scn)
+    try:
+        assert list(link.params)[-1] == "EST_MODE"
+        res = sim.run(scn, link=link, variant="float")
+        texts = [t for _, t in link.world.op.statustexts]
+        meas = link.measurements()
+        status = link.world.drives.node_status
+        assert link.stop() == 0
+    finally:
+        link.close()
+    assert meas["missed"] == 0 and meas["lost"] == 0 and meas["refused"] == 0
+    assert status is not None and int(status["MODE"]) == 1          # AUTO at the end, through the dropout
+    assert np.array_equal(res.eta, ref.eta) and np.array_equal(res.out["f_cmd_N"], ref.out["f_cmd_N"])
+    assert texts == ref_texts
+    assert "nav estimator stale: predicting" in texts and "cleared: nav estimator stale: predicting" in texts
+
+
 def test_pil_slcan_refusals_gcs_and_determinism() -> None:
     """Malformed SLCAN lines (extended id, bad hex, wrong length) are refused with BEL and counted by the board
     while the node keeps ticking; a ground station on the board's MAVLink line sees a surface boat in GUIDED (DP
