@@ -223,7 +223,7 @@ static void set_alarm(dp_node_t *self, uint32_t bit, int on)
 }
 
 /** 1: the controller runs the navigation estimator (dp_nav.h, WAVE_FILTER): it gets samples, not a state. */
-static int est_mode(const dp_node_t *self)
+int dp_node_est_mode(const dp_node_t *self)
 {
     return self->cfg.ctrl.nav.mode == DP_NAV_MODE_WAVE_FILTER;
 }
@@ -234,7 +234,7 @@ static void mon_nav_alarms(dp_node_t *self)
     set_alarm(self, DP_NODE_ALARM_NAV_JUMP, m->pos.jump || m->att.jump);
     set_alarm(self, DP_NODE_ALARM_NAV_FROZEN, m->pos.frozen || m->att.frozen);
     /* WAVE_FILTER: nothing is dead-reckoned (mon_nav_tick); the estimator's EST_STALE tells the gap */
-    set_alarm(self, DP_NODE_ALARM_NAV_DR, !est_mode(self) && (m->pos.rejecting || m->att.rejecting));
+    set_alarm(self, DP_NODE_ALARM_NAV_DR, !dp_node_est_mode(self) && (m->pos.rejecting || m->att.rejecting));
 }
 
 /** A well-formed position sample: DP_OK to use it, DP_ERR_RANGE if the monitor rejected it (counted). */
@@ -283,7 +283,7 @@ static dp_status_t mon_nav_att(dp_node_t *self, dp_real_t yaw, dp_real_t r, uint
 static void mon_nav_tick(dp_node_t *self, uint64_t t_us)
 {
     dp_mon_t *m = &self->mon;
-    const int own = !est_mode(self);
+    const int own = !dp_node_est_mode(self);
     const int dr_pos = own && self->nav.have_pos && dp_mon_dr_valid(m, &m->pos, t_us);
     const int dr_att = own && self->nav.have_att && dp_mon_dr_valid(m, &m->att, t_us);
     if (dp_node_navsel_count(self) > 1u) {
@@ -590,7 +590,7 @@ static void fill_ctrl_in(const dp_node_t *self, dp_ctrl_in_t *in)
     unsigned i;
     memset(in, 0, sizeof(*in));
     dp_node_nav_eta_nu(self, in->eta, in->nu);
-    if (est_mode(self)) {
+    if (dp_node_est_mode(self)) {
         /* WAVE_FILTER: flag only the kinds with a sample newer than the one last handed over (dp_ctrl.h
          * meas_flags); the node's own nu (differenced speeds) is not a velocity sensor and is never flagged.
          * Lags 0: the node time-stamps a sample when it arrives. */
@@ -679,7 +679,7 @@ dp_node_engage_t dp_node_engage_check(const dp_node_t *self, uint64_t t_us)
     if (!self->datum_valid) {
         return DP_NODE_ENGAGE_NO_DATUM;
     }
-    if (!(est_mode(self) ? est_fresh(self, t_us) : dp_node_nav_fresh(self, t_us))) {
+    if (!(dp_node_est_mode(self) ? est_fresh(self, t_us) : dp_node_nav_fresh(self, t_us))) {
         return DP_NODE_ENGAGE_NO_NAV;
     }
     if (self->avail_mask == 0u) {
@@ -803,6 +803,36 @@ static void saturation_alarm(dp_node_t *self, uint8_t sat, uint64_t t_us)
     }
 }
 
+/**
+ * WAVE_FILTER: a nav monitor whose source has had no accepted sample for longer than the estimator's own stale
+ * age (a gap, or samples its jump gate refuses) judges the next one against the estimator's prediction of the
+ * measurement, eta_hat + xi2 (LF pose plus the wave model's motion) and nu_hat, instead of a reckoning left to run
+ * from the last fix: that reckoning, with no heading and no fix, drifts faster than its gate grows and refused the
+ * good fixes after a 10 s total nav loss until the node gave up (docs/node.md). Between fixes it runs as before
+ * (its frozen test needs it).
+ */
+static void est_anchor_monitors(dp_node_t *self, uint64_t t_us)
+{
+    const dp_nav_est_t *e = &self->ctrl.nav.est;
+    const dp_real_t us = DP_R(1e6);
+    dp_vec3_t y;
+    unsigned k;
+    if (!dp_nav_pos_initialised(&self->ctrl.nav)) {
+        return;
+    }
+    for (k = 0u; k < DP_DOF; ++k) {
+        y[k] = e->eta_hat[k] + e->xi[k][1];
+    }
+    for (k = 0u; k < dp_node_navsel_count(self); ++k) {
+        dp_mon_t *m = (k == 0u) ? &self->mon : &self->navsel.mon_b[k - 1u];
+        const int pos = m->pos.have && ((dp_real_t)(t_us - m->pos.t_acc_us) > self->cfg.ctrl.nav.stale_pos_s * us);
+        const int att = m->att.have && ((dp_real_t)(t_us - m->att.t_acc_us) > self->cfg.ctrl.nav.stale_hdg_s * us);
+        if (pos || att) {
+            dp_mon_nav_anchor(m, y, e->nu_hat, pos, att);
+        }
+    }
+}
+
 static dp_status_t run_auto(dp_node_t *self, uint64_t t_us)
 {
     dp_ctrl_in_t in;
@@ -812,12 +842,13 @@ static dp_status_t run_auto(dp_node_t *self, uint64_t t_us)
     fill_ctrl_in(self, &in);
     st = dp_ctrl_step(&self->ctrl, &in, &self->out);
     self->ctrl_status = st;
-    if (est_mode(self)) {
+    if (dp_node_est_mode(self)) {
         /* each sample is handed over once, accepted or refused (a refused one must not refuse every tick) */
         self->t_pos_fed_us = self->nav.t_pos_us;
         self->t_att_fed_us = self->nav.t_att_us;
         set_alarm(self, DP_NODE_ALARM_EST_STALE,
                   (self->out.nav_flags & (DP_NAV_FLAG_POS_STALE | DP_NAV_FLAG_HDG_STALE)) != 0u);
+        est_anchor_monitors(self, t_us);
     }
     if (st == DP_OK || st == DP_ERR_NANINF || st == DP_ERR_RANGE) {
         /* DP_OK: this input's command (events in out.flags); NANINF/RANGE: the core's safe command (held) */
@@ -876,7 +907,7 @@ dp_status_t dp_node_core_tick(dp_node_t *self, uint64_t t_us)
     /* 2. nav monitor (hook: dead reckoning stands in for rejected samples), nav freshness */
     mon_nav_tick(self, t_us);
     age = dp_node_nav_age_us(self, t_us);
-    if (est_mode(self) && age != UINT64_MAX) {
+    if (dp_node_est_mode(self) && age != UINT64_MAX) {
         /* WAVE_FILTER: the estimator predicts through a gap (EST_STALE from its stale_pos_s / stale_hdg_s); the
          * hold / STANDBY chain below starts est_max_us after the last sample */
         age = (age > self->cfg.est_max_us) ? (age - self->cfg.est_max_us) : 0u;

@@ -149,13 +149,23 @@ static void ramp(dp_navsel_t *ns, const dp_navsel_cfg_t *c, uint64_t t_us)
     ns->t_ramp_us = (t_us == 0u) ? 1u : t_us;
 }
 
+/** Age past which a source is out of the blend: nav_stale_us (MEASURED: a state every period), or in WAVE_FILTER
+ *  mode the estimator's own stale_pos_s / stale_hdg_s (a 1 Hz fix is a normal sample, not a stale one). */
+static dp_real_t src_stale_s(const dp_node_t *self, unsigned kind)
+{
+    if (dp_node_est_mode(self)) {
+        return (kind == DP_NAV_POS) ? self->cfg.ctrl.nav.stale_pos_s : self->cfg.ctrl.nav.stale_hdg_s;
+    }
+    return (dp_real_t)self->cfg.nav_stale_us * DP_R(1e-6);
+}
+
 /** Position part of the selection: which sources are in the blend, the output, the offset; 1 if it moved. */
 static int select_pos(dp_node_t *self, uint64_t t_us)
 {
     dp_navsel_t *ns = &self->navsel;
     const dp_navsel_cfg_t *c = &self->cfg.navsel;
     const unsigned n = ns->n_src;
-    const dp_real_t stale_s = (dp_real_t)self->cfg.nav_stale_us * DP_R(1e-6);
+    const dp_real_t stale_s = src_stale_s(self, DP_NAV_POS);
     uint8_t usable = 0u;
     uint8_t mask = 0u;
     uint8_t held = 0u;
@@ -210,12 +220,14 @@ static int select_pos(dp_node_t *self, uint64_t t_us)
         vn *= w;
         ve *= w;
     } else {
-        /* no source: the reckoning of the source accepted last, while it is valid */
+        /* no source: the reckoning of the source accepted last, while it is valid (never in WAVE_FILTER mode: the
+         * estimator predicts the gap itself, D-NODE-13) */
         int best = -1;
         uint64_t t_best = 0u;
         for (k = 0u; k < n; ++k) {
             const dp_mon_t *mk = src_mon(self, k);
-            if (ns->src[k].have_pos && dp_mon_dr_valid(mk, &mk->pos, t_us) && mk->pos.t_acc_us >= t_best) {
+            if (!dp_node_est_mode(self) && ns->src[k].have_pos && dp_mon_dr_valid(mk, &mk->pos, t_us) &&
+                mk->pos.t_acc_us >= t_best) {
                 best = (int)k;
                 t_best = mk->pos.t_acc_us;
             }
@@ -283,7 +295,7 @@ static int select_att(dp_node_t *self, uint64_t t_us)
     dp_navsel_t *ns = &self->navsel;
     const dp_navsel_cfg_t *c = &self->cfg.navsel;
     const unsigned n = ns->n_src;
-    const dp_real_t stale_s = (dp_real_t)self->cfg.nav_stale_us * DP_R(1e-6);
+    const dp_real_t stale_s = src_stale_s(self, DP_NAV_HDG);
     uint8_t usable = 0u;
     uint8_t mask = 0u;
     uint8_t held = 0u;
@@ -338,7 +350,8 @@ static int select_att(dp_node_t *self, uint64_t t_us)
         uint64_t t_best = 0u;
         for (k = 0u; k < n; ++k) {
             const dp_mon_t *mk = src_mon(self, k);
-            if (ns->src[k].have_att && dp_mon_dr_valid(mk, &mk->att, t_us) && mk->att.t_acc_us >= t_best) {
+            if (!dp_node_est_mode(self) && ns->src[k].have_att && dp_mon_dr_valid(mk, &mk->att, t_us) &&
+                mk->att.t_acc_us >= t_best) {
                 best = (int)k;
                 t_best = mk->att.t_acc_us;
             }

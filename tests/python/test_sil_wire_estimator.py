@@ -185,3 +185,84 @@ def test_a_node_built_measured_runs_the_estimator_set_by_parameters_as_the_confi
     with pytest.raises(RuntimeError, match="EST_MODE"):
         make_link("virtual", cfgmod.load(cfgmod.DEFAULT_CONFIG), len(bad.specs),
                   node_params=params_for(bad.ctrl_cfg, cfgmod.DEFAULT_CONFIG, "the node"))
+
+
+def _wire_plan(name: str, duration_s: float, **link_kw: Any) -> tuple[Any, Any, np.ndarray]:
+    """A closed-loop run through the node with wire options (plan, nav_sources, ref_bias); (result, link counters
+    and texts, per-period [t, alarms, mode, estimator fixes taken])."""
+    scn = load_scenario(name, {"duration_s": duration_s})
+    link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs), **link_kw)
+    rows: list[tuple[float, int, int, int]] = []
+    node = link.node
+    def period(t: float) -> None:
+        rows.append((t - link.dt_s, node.alarms, node.mode, int(node.node.ctrl.nav.n_accepted[0])))
+
+    link.on_period = period
+    try:
+        r = sim.run(scn, link=link)
+        period(r.t[-1] + link.dt_s)
+        info = {"texts": [t for _, t in link.world.op.statustexts], "stale_ticks": int(node.node.n_nav_stale_ticks),
+                "node_rejected": int(node.node.n_nav_rejected)}
+    finally:
+        link.close()
+    return r, info, np.array(rows[1:])
+
+
+def _taken(log: np.ndarray, t0: float, t1: float) -> int:
+    return int(log[np.searchsorted(log[:, 0], t1), 3] - log[np.searchsorted(log[:, 0], t0), 3])
+
+
+def _fixes(r: Any, t0: float, t1: float) -> int:
+    fresh = (np.asarray(r.info["inputs"]["meas_flags"], dtype=np.uint32) & MEAS_POS) != 0
+    return int(np.count_nonzero(fresh & (r.t > t0) & (r.t <= t1)))
+
+
+def test_through_the_node_a_total_nav_loss_is_bridged_and_the_fixes_are_taken_again() -> None:
+    """10 s without any nav message (GNSS and gyro: the gateway's link is down). The node's monitor judges the
+    returning samples against the estimator's prediction: before, its reckoning (no fix, no heading) drifted out
+    of its own gate, refused every returning fix and the node went to STANDBY 30 s later (the ship 13 m off)."""
+    from holdfast_sil.transport.faults import WireFault, WirePlan
+    r, info, log = _wire_plan("seagoing-hs25-est", 260.0, plan=WirePlan([WireFault("nav_dropout", 210.0, 220.0)]))
+    assert np.all(log[:, 2] == MODE_AUTO) and info["stale_ticks"] == 0 and info["node_rejected"] == 0
+    assert _taken(log, 221.0, 260.0) >= _fixes(r, 221.0, 260.0) - 2        # all but the re-acquisition's
+    est = (log[:, 1].astype(np.uint32) & ALARM_EST_STALE) != 0
+    assert est[(log[:, 0] > 212.5) & (log[:, 0] < 220.0)].all() and not est[log[:, 0] > 225.0].any()
+    ref, _, _ = _wire_plan("seagoing-hs25-est", 260.0)
+    w = r.t >= 210.0
+    rad, rad_ref = _lf_radius(r)[w], _lf_radius(ref)[w]
+    # the gap costs position (10 s on the model alone, no heading either): measured 3.46 m against 1.50 m without
+    # it over 210-260 s; 13 m before, once the node had given up
+    assert rad.max() <= rad_ref.max() + 2.5, (rad.max(), rad_ref.max())
+
+
+def test_through_the_node_two_references_carry_each_other_and_a_total_loss_is_bridged() -> None:
+    """DP2: two GNSS references (each its own slowly varying error) into the estimator through the node's
+    selection. A lost for 30 s: B carries every fix, no EST_STALE; A 50 m off for 20 s: refused by A's gate, B
+    carries; both lost for 10 s: the estimator predicts (EST_STALE), both are taken again. A 1 Hz fix is not a
+    stale source (before, the selection took each reference out of use every second)."""
+    from holdfast_sil.transport.faults import WireFault, WirePlan
+    from holdfast_sil.transport.world import RefBias
+    plan = WirePlan([WireFault("nav_dropout", 100.0, 130.0, source=0),
+                     WireFault("nav_offset", 160.0, 180.0, dx_m=50.0, source=0),
+                     WireFault("nav_dropout", 210.0, 220.0, source=0), WireFault("nav_dropout", 210.0, 220.0, source=1)])
+    r, info, log = _wire_plan("seagoing-hs25-est", 260.0, plan=plan, nav_sources=2, ref_bias=RefBias())
+    assert np.all(log[:, 2] == MODE_AUTO) and info["stale_ticks"] == 0
+    t, alarms = log[:, 0], log[:, 1].astype(np.uint32)
+    quiet = (t > 20.0) & (t < 100.0)
+    assert info["texts"].count("nav A out of use") == 3, info["texts"]     # A lost, A jumped, both lost
+    assert not np.any(alarms[quiet] & (ALARM_EST_STALE | ALARM_NAV_JUMP))
+    assert _taken(log, 100.0, 130.0) == _fixes(r, 100.0, 130.0) == 30      # B alone
+    assert not np.any(alarms[(t > 100.0) & (t < 130.0)] & ALARM_EST_STALE)
+    assert _taken(log, 160.0, 180.0) == _fixes(r, 160.0, 180.0) == 20      # B, while A's jump is refused
+    assert np.all(alarms[(t > 161.0) & (t < 180.0)] & ALARM_NAV_JUMP)
+    assert not np.any(alarms[(t > 160.0) & (t < 180.0)] & ALARM_EST_STALE)
+    assert _taken(log, 210.0, 220.0) == 0 and _taken(log, 222.0, 260.0) >= _fixes(r, 222.0, 260.0) - 2
+    est = (alarms & ALARM_EST_STALE) != 0
+    assert est[(t > 212.5) & (t < 220.0)].all() and not est[t > 225.0].any()
+    # the ship against the same two references without a fault (the sea alone takes it 3.1 m off at 180-220 s)
+    ref, _, _ = _wire_plan("seagoing-hs25-est", 260.0, nav_sources=2, ref_bias=RefBias())
+    rad, rad_ref = _lf_radius(r), _lf_radius(ref)
+    # one reference out or jumped: as if nothing happened; both out for 10 s: measured 3.16 m against 1.58 m
+    for t0, t1, margin in ((100.0, 135.0, 0.3), (160.0, 185.0, 0.3), (210.0, 260.0, 2.5)):
+        w = (r.t >= t0) & (r.t < t1)
+        assert rad[w].max() <= rad_ref[w].max() + margin, (t0, rad[w].max(), rad_ref[w].max())
