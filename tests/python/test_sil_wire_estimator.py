@@ -244,7 +244,8 @@ def test_through_the_node_two_references_carry_each_other_and_a_total_loss_is_br
     from holdfast_sil.transport.world import RefBias
     plan = WirePlan([WireFault("nav_dropout", 100.0, 130.0, source=0),
                      WireFault("nav_offset", 160.0, 180.0, dx_m=50.0, source=0),
-                     WireFault("nav_dropout", 210.0, 220.0, source=0), WireFault("nav_dropout", 210.0, 220.0, source=1)])
+                     WireFault("nav_dropout", 210.0, 220.0, source=0),
+                     WireFault("nav_dropout", 210.0, 220.0, source=1)])
     r, info, log = _wire_plan("seagoing-hs25-est", 260.0, plan=plan, nav_sources=2, ref_bias=RefBias())
     assert np.all(log[:, 2] == MODE_AUTO) and info["stale_ticks"] == 0
     t, alarms = log[:, 0], log[:, 1].astype(np.uint32)
