@@ -206,7 +206,12 @@ typedef struct {
                                      predict on its model alone; nav_stale_us and nav_timeout_us count from
                                      there (hold thrust, then STANDBY), so a GNSS gap shorter than this is
                                      bridged in AUTO; default 30 s; in [0, 600 s] (0: no bridging, the MEASURED
-                                     chain). Not a parameter (set by the port's configuration) */
+                                     chain). Parameter EST_MAX_MS */
+    uint32_t pos_lag_us;        /**< (param EST_LAG_POS_MS) WAVE_FILTER: the position reference's own latency (fix
+                                     to message; the receiver's data sheet or a measurement), added to the time a
+                                     fix waited in the node for its sample age (dp_ctrl_in_t.pos_lag_s);
+                                     default 0; in [0, 10 s] (the core refuses a sample older than its lag_max_s) */
+    uint32_t hdg_lag_us;        /**< (param EST_LAG_HDG_MS) the same for the heading sensor; default 0 */
     uint32_t fb_timeout_us;     /**< (param FB_TMO_MS) thruster feedback older than this: unavailable; default
                                      300 ms (3 feedback periods); in [dt, 10 s] */
     uint8_t fb_recover_n;       /**< (param FB_RECOVER_N) consecutive good feedback frames before a thruster that

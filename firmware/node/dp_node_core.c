@@ -63,7 +63,7 @@ dp_status_t dp_node_validate_cfg(const dp_node_cfg_t *cfg)
     if (cfg->nav_stale_us < dt_us || cfg->nav_timeout_us < cfg->nav_stale_us || cfg->nav_timeout_us > 60000000u) {
         return DP_ERR_INVAL;
     }
-    if (cfg->est_max_us > 600000000u) {
+    if (cfg->est_max_us > 600000000u || cfg->pos_lag_us > 10000000u || cfg->hdg_lag_us > 10000000u) {
         return DP_ERR_INVAL;
     }
     if (cfg->fb_timeout_us < dt_us || cfg->fb_timeout_us > 10000000u) {
@@ -572,6 +572,19 @@ dp_status_t dp_node_core_init(dp_node_t *self, const dp_node_cfg_t *cfg, uint64_
     return DP_OK;
 }
 
+/**
+ * A sample's age at this tick, s: the time it waited in the node since it arrived plus its sensor's latency, at
+ * most the estimator's lag_max_s. In AUTO a sample is handed over at the first tick after it arrived (waited < dt);
+ * only the engage may take one up to stale_pos_s old (est_fresh), and the estimator is initialised from its value
+ * whatever its age: counted as lag_max_s, its staleness then starts at most that early.
+ */
+static dp_real_t sample_lag_s(const dp_node_t *self, uint64_t t_us, uint64_t t_arrival_us, uint32_t sensor_lag_us)
+{
+    const uint64_t waited = (t_us > t_arrival_us) ? (t_us - t_arrival_us) : 0u;
+    const dp_real_t lag = (dp_real_t)(waited + sensor_lag_us) * DP_R(1e-6);
+    return (lag < self->cfg.ctrl.nav.lag_max_s) ? lag : self->cfg.ctrl.nav.lag_max_s;
+}
+
 /** WAVE_FILTER engage: position and heading no older than the estimator's own stale_pos_s / stale_hdg_s (a 1 Hz
  *  GNSS is never within nav_stale_us all the time; the estimator is initialised from these samples). */
 static int est_fresh(const dp_node_t *self, uint64_t t_us)
@@ -585,7 +598,8 @@ static int est_fresh(const dp_node_t *self, uint64_t t_us)
            ((dp_real_t)(t_us - self->nav.t_att_us) <= self->cfg.ctrl.nav.stale_hdg_s * us);
 }
 
-static void fill_ctrl_in(const dp_node_t *self, dp_ctrl_in_t *in)
+
+static void fill_ctrl_in(const dp_node_t *self, dp_ctrl_in_t *in, uint64_t t_us)
 {
     unsigned i;
     memset(in, 0, sizeof(*in));
@@ -593,12 +607,15 @@ static void fill_ctrl_in(const dp_node_t *self, dp_ctrl_in_t *in)
     if (dp_node_est_mode(self)) {
         /* WAVE_FILTER: flag only the kinds with a sample newer than the one last handed over (dp_ctrl.h
          * meas_flags); the node's own nu (differenced speeds) is not a velocity sensor and is never flagged.
-         * Lags 0: the node time-stamps a sample when it arrives. */
+         * Lag: the node time-stamps a sample when it arrives; its age is that wait plus the sensor's latency
+         * (EST_LAG_POS_MS / EST_LAG_HDG_MS). */
         if (self->nav.have_pos && self->nav.t_pos_us != self->t_pos_fed_us) {
             in->meas_flags |= DP_MEAS_POS;
+            in->pos_lag_s = sample_lag_s(self, t_us, self->nav.t_pos_us, self->cfg.pos_lag_us);
         }
         if (self->nav.have_att && self->nav.t_att_us != self->t_att_fed_us) {
             in->meas_flags |= DP_MEAS_HDG;
+            in->hdg_lag_s = sample_lag_s(self, t_us, self->nav.t_att_us, self->cfg.hdg_lag_us);
         }
     }
     dp_vcopy(in->eta_d, self->sp);
@@ -649,7 +666,7 @@ dp_status_t dp_node_set_mode(dp_node_t *self, dp_node_mode_t mode, uint64_t t_us
         return DP_ERR_STATE;
     }
     /* bumpless engage: hold where we are, controller seeded from the feedback */
-    fill_ctrl_in(self, &in);
+    fill_ctrl_in(self, &in, t_us);
     dp_vcopy(in.eta_d, in.eta);
     dp_vzero(in.eta_d_dot);
     st = dp_ctrl_reset(&self->ctrl, &in);
@@ -839,7 +856,7 @@ static dp_status_t run_auto(dp_node_t *self, uint64_t t_us)
     dp_status_t st;
     unsigned i;
     setpoint_step(self);
-    fill_ctrl_in(self, &in);
+    fill_ctrl_in(self, &in, t_us);
     st = dp_ctrl_step(&self->ctrl, &in, &self->out);
     self->ctrl_status = st;
     if (dp_node_est_mode(self)) {

@@ -131,6 +131,8 @@ static const pdef_t k_params[] = {
     PR("EST_STALE_POS", ctrl.nav.stale_pos_s, 0.0f, 3600.0f, 0u),
     PR("EST_STALE_HDG", ctrl.nav.stale_hdg_s, 0.0f, 3600.0f, 0u),
     P("EST_MAX_MS", PT_U32MS, 0u, est_max_us, 0.0f, 600000.0f), /* the hold / STANDBY chain's delay (D-NODE-13) */
+    P("EST_LAG_POS_MS", PT_U32MS, 0u, pos_lag_us, 0.0f, 10000.0f), /* the position reference's latency */
+    P("EST_LAG_HDG_MS", PT_U32MS, 0u, hdg_lag_us, 0.0f, 10000.0f), /* the heading sensor's latency */
     /* observer, eqs. (7), (8), (16) */
     P("OBS_KIND", PT_INT, PF_COLD, ctrl.obs.kind, 0.0f, 2.0f),
     PV3("OBS_LD", ctrl.obs.L_d, 0.0f, 1e9f, 0u),
@@ -494,6 +496,8 @@ void dp_node_default_cfg(dp_node_cfg_t *cfg)
     cfg->nav_stale_us = 300000u;
     cfg->nav_timeout_us = 2000000u;
     cfg->est_max_us = 30000000u;
+    cfg->pos_lag_us = 0u;
+    cfg->hdg_lag_us = 0u;
     cfg->fb_timeout_us = 300000u;
     cfg->fb_recover_n = 5u;
     cfg->cnt_max_delta = 3u;

@@ -38,7 +38,7 @@
 
 #include "dp_node.h"
 
-/** Largest record image (header + payload), bytes. The default table (256 parameters) needs 6224 bytes, 6416 with
+/** Largest record image (header + payload), bytes. The default table (258 parameters) needs 6272 bytes, 6464 with
  *  all DP_NODE_SIGN_STREAMS_MAX signing streams. */
 #ifndef DP_PSTORE_IMAGE_MAX
 #define DP_PSTORE_IMAGE_MAX 7168

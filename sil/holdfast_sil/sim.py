@@ -20,6 +20,7 @@ decoded into numpy arrays after the run.
 
 from __future__ import annotations
 
+import math
 import time
 from array import array
 from dataclasses import dataclass, field
@@ -93,13 +94,30 @@ def wave_filter_unavailable(variant: str = "double") -> str | None:
         ", ".join(missing) + ")"
 
 
+def node_lag_params(scn: Scenario) -> dict[str, float]:
+    """Node parameters that give a node running the estimator the latencies of this scenario's sensors
+    (EST_LAG_POS_MS, EST_LAG_HDG_MS; docs/node.md), rounded up to the control period as the sensors deliver them;
+    none for the paper's sensors or MEASURED mode."""
+    if scn.nav != "wave_filter" or scn.sensors.ideal:
+        return {}
+    dt = scn.dt_s
+
+    def ms(latency_s: float) -> float:
+        return 1000.0 * dt * math.ceil(latency_s / dt - 1e-9)
+
+    return {"EST_LAG_POS_MS": ms(scn.sensors.gnss.latency_s), "EST_LAG_HDG_MS": ms(scn.sensors.gyro.latency_s)}
+
+
 def run(scn: Scenario, link: ControllerLink | None = None, variant: str = "double", progress: bool = False,
         record: Path | None = None, transport: str = "inproc") -> Result:
     """Run one scenario to its end and return the time histories."""
     n_thr = len(scn.specs)
     own_link = link is None
     if link is None:
-        link = make_link(transport, scn.ctrl_cfg, n_thr, variant)
+        from .link import TRANSPORTS
+        wire = transport in TRANSPORTS and TRANSPORTS[transport].wire
+        lags = node_lag_params(scn) if wire else {}
+        link = make_link(transport, scn.ctrl_cfg, n_thr, variant, **({"node_params": lags} if lags else {}))
     recorder = Recorder(record, n_thr, ctrl_cfg=scn.ctrl_cfg) if record is not None else None
     try:
         # One BLAS thread: the run's only BLAS calls are the environment's small products (2048 x n_wave by

@@ -381,6 +381,46 @@ static void test_the_estimator_is_switched_on_and_tuned_by_parameters(void **sta
     assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
 }
 
+/* Sample ages (dp_ctrl_in_t.pos_lag_s / hdg_lag_s): the time a sample waited in the node since it arrived plus
+ * its sensor's latency (EST_LAG_POS_MS / EST_LAG_HDG_MS); the estimator keeps the age of the last one it took. */
+static void test_sample_lags_are_the_wait_plus_the_sensor_latency(void **state)
+{
+    (void)state;
+    dp_node_t *n;
+    uint64_t t = engaged(&n, 30000000u);
+    assert_int_equal(dp_node_param_set(n, "EST_LAG_POS_MS", 200.0f), DP_OK);
+    assert_int_equal(dp_node_param_set(n, "EST_LAG_HDG_MS", 20.0f), DP_OK);
+    assert_int_not_equal(dp_node_param_set(n, "EST_LAG_POS_MS", 10001.0f), DP_OK);
+    assert_int_equal(n->cfg.pos_lag_us, 200000u);
+    for (unsigned k = 1; k < 10; ++k) {              /* 1 Hz GNSS: the next fix a second after the engage's */
+        t += DT_US;
+        nav_in(n, 0, 1, t);
+        ts_fb_all(n, (uint8_t)k, NULL, NULL, t);
+        assert_int_equal(dp_node_tick(n, t), DP_OK);
+    }
+    const uint32_t acc0 = n->ctrl.nav.n_accepted[DP_NAV_POS];
+    t += DT_US;
+    nav_in(n, 1, 0, t - 50000u);                     /* the fix arrived 50 ms before the tick */
+    nav_in(n, 0, 1, t);                              /* the heading at the tick */
+    ts_fb_all(n, 10u, NULL, NULL, t);
+    assert_int_equal(dp_node_tick(n, t), DP_OK);
+    assert_int_equal(n->ctrl_status, DP_OK);
+    assert_int_equal(n->ctrl.nav.n_accepted[DP_NAV_POS], acc0 + 1u);
+    assert_float_equal(n->ctrl.nav.lag_s[DP_NAV_POS], 0.25, 1e-6);
+    assert_float_equal(n->ctrl.nav.lag_s[DP_NAV_HDG], 0.02, 1e-6);
+    /* a fix claiming to be older than the last one taken (a latency raised past the gap) is out of order: the
+     * core refuses that step's samples (counted), the estimate is kept and predicts on */
+    assert_int_equal(dp_node_param_set(n, "EST_LAG_POS_MS", 900.0f), DP_OK);
+    const uint32_t acc1 = n->ctrl.nav.n_accepted[DP_NAV_POS];
+    t += DT_US;
+    nav_in(n, 1, 1, t);                              /* 0.1 s after the last fix, measured 0.65 s before it */
+    ts_fb_all(n, 11u, NULL, NULL, t);
+    (void)dp_node_tick(n, t);
+    assert_int_equal(n->ctrl.nav.n_accepted[DP_NAV_POS], acc1);
+    assert_true(isfinite(n->out.eta_hat[0]) && isfinite(n->out.eta_hat[1]));
+    assert_int_equal(n->mode, DP_NODE_MODE_AUTO);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -392,6 +432,7 @@ int main(void)
         cmocka_unit_test(test_engage_with_a_1hz_fix),
         cmocka_unit_test(test_jumped_fixes_are_refused_and_not_reckoned),
         cmocka_unit_test(test_the_estimator_is_switched_on_and_tuned_by_parameters),
+        cmocka_unit_test(test_sample_lags_are_the_wait_plus_the_sensor_latency),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -57,7 +57,8 @@ def _wire(name: str, duration_s: float) -> WireRun:
     if sim.wave_filter_unavailable() is not None:
         pytest.fail(sim.wave_filter_unavailable() or "")
     scn = load_scenario(name, {"duration_s": duration_s})
-    link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs))
+    # the sensors' latencies as node parameters (EST_LAG_*), as sim.run gives a wire link it makes itself
+    link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs), node_params=sim.node_lag_params(scn))
     rows: list[tuple[float, int, int, int]] = []
     node = link.node
 
@@ -119,9 +120,11 @@ def test_through_the_node_a_gnss_dropout_is_bridged_with_the_alarm_and_no_jump()
     _common(w)
     r = w.r
     stale_s = float(r.scenario.ctrl_cfg["nav"]["stale_pos_s"])
-    t_last = float(r.t[w.fresh & (r.t < 200.0)].max())  # the period the last fix before the gap went out
+    lag_s = sim.node_lag_params(r.scenario)["EST_LAG_POS_MS"] / 1e3   # the fix's age when it reached the node
+    t_sent = float(r.t[w.fresh & (r.t < 200.0)].max())  # the period the last fix before the gap went out
+    t_last = t_sent - lag_s                               # when it was taken
     assert w.fixes(200.0, 210.0) == 0
-    assert w.accepted(t_last, 210.0) == 0                # nothing took the fixes' place
+    assert w.accepted(t_sent, 210.0) == 0                # nothing took the fixes' place
     edges = w.edges(ALARM_EST_STALE)
     assert len(edges) == 2 and edges[0][1] and not edges[1][1], edges
     assert t_last + stale_s - 1e-6 <= edges[0][0] <= t_last + stale_s + 0.2 + 1e-6, (edges, t_last)
@@ -191,7 +194,7 @@ def _wire_plan(name: str, duration_s: float, **link_kw: Any) -> tuple[Any, Any, 
     """A closed-loop run through the node with wire options (plan, nav_sources, ref_bias); (result, link counters
     and texts, per-period [t, alarms, mode, estimator fixes taken])."""
     scn = load_scenario(name, {"duration_s": duration_s})
-    link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs), **link_kw)
+    link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs), node_params=sim.node_lag_params(scn), **link_kw)
     rows: list[tuple[float, int, int, int]] = []
     node = link.node
     def period(t: float) -> None:

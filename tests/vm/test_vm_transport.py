@@ -213,9 +213,10 @@ def test_d_holdfastd_runs_the_estimator_at_sea_switched_on_by_parameters():
     as it is delivered, and the daemon's estimator takes one fix per GNSS sample."""
     scn = scenario.load_scenario("seagoing-hs25-est", {"duration_s": 40.0})
     link = DaemonLink(scn.ctrl_cfg, len(scn.specs), "double", program="holdfastd", can_kind="socketcan",
-                      channel="vcan0")
+                      channel="vcan0", node_params=sim.node_lag_params(scn))
     try:
         assert list(link.params)[-1] == "EST_MODE" and link.params["EST_MODE"] == 1.0
+        assert link.params["EST_LAG_POS_MS"] == 200.0
         res = sim.run(scn, link=link)
         stats = link.stop(signal.SIGTERM)
     finally:
