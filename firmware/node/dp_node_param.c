@@ -128,6 +128,22 @@ static const pdef_t k_params[] = {
     PV3("EST_WC", ctrl.nav.omega_c_rad_s, 0.0f, 10.0f, 0u),
     PV3("EST_K3", ctrl.nav.k3, 0.0f, 1e3f, 0u),
     PV3("EST_K4", ctrl.nav.k4, 0.0f, 1e3f, 0u),
+    PV3("EST_LAM", ctrl.nav.lambda, 0.0f, 1.0f, 0u),
+    PV3("EST_ZETA", ctrl.nav.zeta_n, 0.0f, 2.0f, 0u),
+    PV3("EST_TB", ctrl.nav.T_b_s, 0.0f, 1e5f, 0u),
+    /* explicit (e.g. Kalman-designed) gains of the DOFs whose bit is set in EST_EXPL (D-NAV-12) */
+    P("EST_EXPL", PT_INT, 0u, ctrl.nav.explicit_gains, 0.0f, 7.0f),
+    PV3("EST_K11", ctrl.nav.K11, -1e3f, 1e3f, 0u),
+    PV3("EST_K12", ctrl.nav.K12, -1e3f, 1e3f, 0u),
+    PV3("EST_K2", ctrl.nav.K2, 0.0f, 1e3f, 0u),
+    /* innovation gates, re-acquisition, injection step, largest sample age */
+    PR("EST_GATE_POS", ctrl.nav.gate_pos_m, 0.0f, 1e3f, 0u),
+    PR("EST_GATE_PRATE", ctrl.nav.gate_pos_rate_m_s, 0.0f, 100.0f, 0u),
+    PR("EST_GATE_HDG", ctrl.nav.gate_hdg_rad, 0.0f, 3.1415927f, 0u),
+    PR("EST_GATE_HRATE", ctrl.nav.gate_hdg_rate_rad_s, 0.0f, 1.0f, 0u),
+    P("EST_REACQ_N", PT_INT, 0u, ctrl.nav.reacq_n, 1.0f, 1000.0f),
+    PR("EST_CORR_DT", ctrl.nav.corr_dt_max_s, 0.0f, 640.0f, 0u),
+    PR("EST_LAG_MAX", ctrl.nav.lag_max_s, 0.0f, 10.0f, 0u),
     PR("EST_STALE_POS", ctrl.nav.stale_pos_s, 0.0f, 3600.0f, 0u),
     PR("EST_STALE_HDG", ctrl.nav.stale_hdg_s, 0.0f, 3600.0f, 0u),
     P("EST_MAX_MS", PT_U32MS, 0u, est_max_us, 0.0f, 600000.0f), /* the hold / STANDBY chain's delay (D-NODE-13) */

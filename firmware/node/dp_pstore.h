@@ -38,10 +38,10 @@
 
 #include "dp_node.h"
 
-/** Largest record image (header + payload), bytes. The default table (258 parameters) needs 6272 bytes, 6464 with
+/** Largest record image (header + payload), bytes. The default table (284 parameters) needs 6896 bytes, 7088 with
  *  all DP_NODE_SIGN_STREAMS_MAX signing streams. */
 #ifndef DP_PSTORE_IMAGE_MAX
-#define DP_PSTORE_IMAGE_MAX 7168
+#define DP_PSTORE_IMAGE_MAX 8192
 #endif
 #if (DP_PSTORE_IMAGE_MAX < 512) || (DP_PSTORE_IMAGE_MAX > 65536)
 #error "DP_PSTORE_IMAGE_MAX must be in 512..65536"

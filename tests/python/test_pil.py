@@ -102,6 +102,28 @@ def test_pil_runs_the_estimator_at_sea_and_bridges_a_gnss_dropout_bit_for_bit() 
     assert "nav estimator stale: predicting" in texts and "cleared: nav estimator stale: predicting" in texts
 
 
+def test_pil_runs_the_kalman_pid_at_sea_bit_for_bit() -> None:
+    """The configuration that meets the heading goal (seagoing-hs25-est-pid-kalman: the DP PID, no observer, no
+    ADS, the Kalman-designed yaw gains of the estimator, D-NAV-12) reaches the board as parameters (OBS_KIND,
+    LAW_KIND, ADS_ENABLE in STANDBY, EST_EXPL and EST_K11/K12/K2, EST_MODE last) and runs bit for bit."""
+    scn = load_scenario("seagoing-hs25-est-pid-kalman", {"duration_s": 30.0})
+    ref_link = WireLink(scn.ctrl_cfg, len(scn.specs), "float", can_kind="virtual", node_datum=False)
+    try:
+        ref = sim.run(scn, link=ref_link, variant="float")
+    finally:
+        ref_link.close()
+    link = _pil(scn)
+    try:
+        assert {"LAW_KIND", "EST_EXPL", "EST_K11_N", "EST_K2_N"} <= set(link.params)
+        res = sim.run(scn, link=link, variant="float")
+        meas = link.measurements()
+        assert link.stop() == 0
+    finally:
+        link.close()
+    assert meas["missed"] == 0 and meas["lost"] == 0 and meas["refused"] == 0
+    assert np.array_equal(res.eta, ref.eta) and np.array_equal(res.out["f_cmd_N"], ref.out["f_cmd_N"])
+
+
 def test_pil_slcan_refusals_gcs_and_determinism() -> None:
     """Malformed SLCAN lines (extended id, bad hex, wrong length) are refused with BEL and counted by the board
     while the node keeps ticking; a ground station on the board's MAVLink line sees a surface boat in GUIDED (DP

@@ -27,9 +27,16 @@ PARAM_OF_PATH: dict[str, str] = {
     "alloc.f_bias_N": "ALC_FBIAS", "alloc.U_bias": "ALC_UBIAS", "alloc.bias_util_on": "ALC_BIAS_ON",
     "alloc.bias_util_off": "ALC_BIAS_OFF", "alloc.Q_pow": "ALC_QPOW", "alloc.T_hold_s": "ALC_THOLD",
     **{f"alloc.alpha_bias_rad[{i}]": f"THR{i + 1}_ABIAS" for i in range(8)},
+    "obs.kind": "OBS_KIND", "law.kind": "LAW_KIND", "ads.enable": "ADS_ENABLE",
+    **_vec("law.pid_Kp", "PID_KP"), **_vec("law.pid_Ki", "PID_KI"), **_vec("law.pid_Kd", "PID_KD"),
+    "law.pid_ff": "PID_FF",
     "nav.mode": "EST_MODE", **_vec("nav.omega0_rad_s", "EST_W0"), **_vec("nav.omega_c_rad_s", "EST_WC"),
-    **_vec("nav.k3", "EST_K3"), **_vec("nav.k4", "EST_K4"),
-    "nav.stale_pos_s": "EST_STALE_POS", "nav.stale_hdg_s": "EST_STALE_HDG",
+    **_vec("nav.k3", "EST_K3"), **_vec("nav.k4", "EST_K4"), **_vec("nav.lambda", "EST_LAM"),
+    **_vec("nav.zeta_n", "EST_ZETA"), **_vec("nav.T_b_s", "EST_TB"), "nav.explicit_gains": "EST_EXPL",
+    **_vec("nav.K11", "EST_K11"), **_vec("nav.K12", "EST_K12"), **_vec("nav.K2", "EST_K2"),
+    "nav.gate_pos_m": "EST_GATE_POS", "nav.gate_pos_rate_m_s": "EST_GATE_PRATE", "nav.gate_hdg_rad": "EST_GATE_HDG",
+    "nav.gate_hdg_rate_rad_s": "EST_GATE_HRATE", "nav.reacq_n": "EST_REACQ_N", "nav.corr_dt_max_s": "EST_CORR_DT",
+    "nav.lag_max_s": "EST_LAG_MAX", "nav.stale_pos_s": "EST_STALE_POS", "nav.stale_hdg_s": "EST_STALE_HDG",
 }
 
 #: set after every other parameter: switching the estimator on validates its whole set at once (dp_nav_check),
