@@ -2,7 +2,8 @@
 
     holdfast-sil list
     holdfast-sil run SCENARIO --out DIR [--set KEY=VALUE ...] [--variant double|float] [--record PATH]
-                                        [--transport KIND] [--gcs CONNECTION] [--plots]
+                                        [--transport KIND] [--gcs CONNECTION] [--nav-protocol mavlink|nmea]
+                                        [--plots]
     holdfast-sil report [--out build/report] [--jobs N] [--no-convergence]
     holdfast-sil seagoing [--out build/seagoing] [--jobs N] [--set KEY=VALUE ...]
     holdfast-sil sweep [--out build/sweep] [--jobs N] [--scheme NAME ...] [--az DEG_S ...] [--df KN_S ...]
@@ -50,7 +51,10 @@ def cmd_run(a: argparse.Namespace) -> int:
     link = None
     if linkmod.TRANSPORTS[a.transport].wire or a.gcs or a.no_operator:
         from .transport.runopts import open_link  # the wire transports (docs/transports.md)
-        link = open_link(a.transport, scn, a.variant, a.gcs, operator=not a.no_operator)
+        link = open_link(a.transport, scn, a.variant, a.gcs, operator=not a.no_operator,
+                         nav_protocol=a.nav_protocol)
+    elif a.nav_protocol != "mavlink":
+        raise SystemExit(f"--nav-protocol {a.nav_protocol} needs the node on a wire (--transport virtual or vcan)")
     try:
         res = sim.run(scn, link=link, variant=a.variant, progress=not a.no_progress and sys.stderr.isatty(),
                       record=Path(a.record) if a.record else None, transport=a.transport)
@@ -204,6 +208,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--gcs", metavar="CONNECTION",
                    help="also send the node's MAVLink to a ground station, e.g. udpout:127.0.0.1:14550 "
                         "(a wire transport; lockstep runs are then paced to real time)")
+    r.add_argument("--nav-protocol", choices=["mavlink", "nmea"], default="mavlink",
+                   help="how the nav sensors talk to the node over a wire: MAVLink GLOBAL_POSITION_INT + ATTITUDE, "
+                        "or NMEA 0183 GGA + HDT on lines of their own (virtual and vcan transports)")
     r.add_argument("--no-operator", action="store_true",
                    help="the built-in operator (MAVLink system 245) never engages DP: a ground station does; "
                         "without it the operator engages at the start and hands over as soon as a GCS speaks")

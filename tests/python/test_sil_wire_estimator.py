@@ -1,6 +1,7 @@
 """The core's navigation estimator (WAVE_FILTER) in the node, closed loop over the wire (transport ``virtual``):
 the world sends each sensor sample once, as it is delivered (a GLOBAL_POSITION_INT per 1 Hz GNSS fix, an ATTITUDE
-per 10 Hz heading; pymavlink), the thrusters' feedback as CAN frames, and the ship moves on the commands that came
+per 10 Hz heading, by pymavlink; or, as ship sensors speak, a GGA on the GNSS's NMEA 0183 line and an HDT on the
+gyrocompass's, by pynmeagps), the thrusters' feedback as CAN frames, and the ship moves on the commands that came
 back over CAN (docs/node.md "The navigation estimator in the node", docs/sil.md "At sea").
 
 What a fault does to the vessel through the node: a 10 s GNSS dropout and a 50 m GNSS jump, each against the same
@@ -53,12 +54,13 @@ class WireRun:
         return [(float(self.t[i]), bool(on[i])) for i in idx]
 
 
-def _wire(name: str, duration_s: float) -> WireRun:
+def _wire(name: str, duration_s: float, protocol: str = "mavlink") -> WireRun:
     if sim.wave_filter_unavailable() is not None:
         pytest.fail(sim.wave_filter_unavailable() or "")
     scn = load_scenario(name, {"duration_s": duration_s})
     # the sensors' latencies as node parameters (EST_LAG_*), as sim.run gives a wire link it makes itself
-    link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs), node_params=sim.node_lag_params(scn))
+    link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs), node_params=sim.node_lag_params(scn),
+                          nav_protocol=protocol)
     rows: list[tuple[float, int, int, int]] = []
     node = link.node
 
@@ -71,11 +73,18 @@ def _wire(name: str, duration_s: float) -> WireRun:
         period(r.t[-1] + link.dt_s)
         nav = node.node.ctrl.nav
         gate, rej = int(nav.n_rejected[0]), int(node.node.n_nav_rejected)
+        if protocol == "nmea":  # every sentence the world wrote was a good one: the node's parsers took them all
+            for p in node.nmea:
+                assert int(p.n_accepted) == int(p.n_sentences) > 0
     finally:
         link.close()
     a = np.array(rows)
     return WireRun(r, a[1:, 0], a[1:, 1].astype(np.uint32), a[1:, 2].astype(int), a[1:, 3].astype(int),
                    dict(r.counters), gate, rej)
+
+
+#: the nav sensors' protocol: MAVLink (a GNSS/AHRS gateway) or NMEA 0183 (GGA and HDT, what ship sensors speak)
+PROTOCOLS = pytest.mark.parametrize("protocol", ["mavlink", "nmea"])
 
 
 def _indices(r: Any) -> tuple[float, float, float]:
@@ -97,8 +106,10 @@ def _common(w: WireRun) -> None:
     assert w.counters["drive_cmd_stale"] == 0
 
 
-def test_through_the_node_each_sample_reaches_the_estimator_once_and_the_ship_holds_as_in_process() -> None:
-    w = _wire("seagoing-hs25-est", 250.0)
+@PROTOCOLS
+def test_through_the_node_each_sample_reaches_the_estimator_once_and_the_ship_holds_as_in_process(
+        protocol: str) -> None:
+    w = _wire("seagoing-hs25-est", 250.0, protocol)
     _common(w)
     assert not np.any(w.alarms & (ALARM_EST_STALE | ALARM_NAV_JUMP))
     # one GLOBAL_POSITION_INT per fix: the estimator takes every fix once, not the 10 Hz tick's copy of it
@@ -115,8 +126,9 @@ def test_through_the_node_each_sample_reaches_the_estimator_once_and_the_ship_ho
     assert abs(est_w - est_i) <= 0.15 * est_i, (est_w, est_i)
 
 
-def test_through_the_node_a_gnss_dropout_is_bridged_with_the_alarm_and_no_jump() -> None:
-    w = _wire("seagoing-hs25-dropout-est", 260.0)      # dropout 200-210 s
+@PROTOCOLS
+def test_through_the_node_a_gnss_dropout_is_bridged_with_the_alarm_and_no_jump(protocol: str) -> None:
+    w = _wire("seagoing-hs25-dropout-est", 260.0, protocol)      # dropout 200-210 s
     _common(w)
     r = w.r
     stale_s = float(r.scenario.ctrl_cfg["nav"]["stale_pos_s"])
@@ -140,8 +152,9 @@ def test_through_the_node_a_gnss_dropout_is_bridged_with_the_alarm_and_no_jump()
     assert step[(ts > 210.0) & (ts < 216.0)].max() <= 1.5 * before, (step[(ts > 210.0) & (ts < 216.0)].max(), before)
 
 
-def test_through_the_node_a_50m_gnss_jump_is_refused_and_the_ship_stays() -> None:
-    w = _wire("seagoing-hs25-jump-est", 300.0)         # 50 m north, 250-260 s
+@PROTOCOLS
+def test_through_the_node_a_50m_gnss_jump_is_refused_and_the_ship_stays(protocol: str) -> None:
+    w = _wire("seagoing-hs25-jump-est", 300.0, protocol)         # 50 m north, 250-260 s
     _common(w)
     r = w.r
     jumped = w.fixes(250.0 - 1e-6, 260.0 - 1e-6)

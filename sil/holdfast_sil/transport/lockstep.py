@@ -64,7 +64,9 @@ class WireLink(ControllerLink):
     the frames it knows are coming (a handshake with a timeout, no sleeps), so it is deterministic there too.
     nav_sources: 2 sends two nav references (components 220 and 221) and binds the node to them (NAV_COMPID,
     NAV2_COMPID); 1 (default): one reference, the node's default binding. ref_bias: each reference's own error
-    (:class:`~.world.RefBias`; None: the measured state as it is).
+    (:class:`~.world.RefBias`; None: the measured state as it is). nav_protocol "nmea": the nav sensors speak
+    NMEA 0183 instead of MAVLink, GGA on a GNSS line and HDT on a gyrocompass line (:mod:`.nmea`), each read by a
+    parser of its own in the node (``dp_node_rx_nmea``); one reference.
     """
 
     def __init__(self, ctrl_cfg: dict[str, Any], n_thr: int, variant: str = "double", *, can_kind: str = "virtual",
@@ -73,7 +75,7 @@ class WireLink(ControllerLink):
                  node_params: dict[str, float] | None = None, f_max_N: Sequence[float] | None = None,
                  handshake_timeout_s: float = 5.0, engage_timeout_s: float = 20.0,
                  step_setpoint: bool = True, realtime: bool = False, nav_sources: int = 1,
-                 ref_bias: RefBias | None = None, node_datum: bool = True) -> None:
+                 ref_bias: RefBias | None = None, node_datum: bool = True, nav_protocol: str = "mavlink") -> None:
         self.core = load_core(variant)
         params = run_node_params({**nav_node_params(nav_sources), **(node_params or {})}, step_setpoint)
         # node_datum False: the node takes its local frame's datum from the first position fix, as a board
@@ -109,9 +111,19 @@ class WireLink(ControllerLink):
             self._ext = ext
         fmax = list(f_max_N) if f_max_N is not None else [float(t["f_max_N"]) for t in ctrl_cfg["alloc"]["thr"]]
         fmin = [float(t["f_min_N"]) for t in ctrl_cfg["alloc"]["thr"]]  # < 0: reverse thrust (D-ALLOC-10)
+        # nav_protocol "nmea": the GNSS receiver and the gyrocompass on NMEA 0183 lines of their own
+        self._nmea_ends: list[MemoryLink] = []
+        nmea_links = None
+        if nav_protocol == "nmea":
+            gnss_world, gnss_node = MemoryLink.pair()
+            gyro_world, gyro_node = MemoryLink.pair()
+            self._nmea_ends = [gnss_node, gyro_node]
+            nmea_links = (gnss_world, gyro_world)
+            self.node.open_nmea(2)
         self.world = World(self.world_bus, n_thr, fmax, op_world, nav_world, plan, datum, cmd_timeout_s, engage,
                            f_min_N=fmin, nav_sources=nav_sources, ref_bias=ref_bias,
-                           dbc_file=dbcmod.dbc_path(dbcmod.thrust_factors(ctrl_cfg)))
+                           dbc_file=dbcmod.dbc_path(dbcmod.thrust_factors(ctrl_cfg)), nav_protocol=nav_protocol,
+                           nmea_links=nmea_links)
         self.ffi = self.core.ffi
         self.last_in = self.ffi.new("dp_ctrl_in_t *")
         self.last_out = self.ffi.new("dp_ctrl_out_t *")
@@ -178,6 +190,8 @@ class WireLink(ControllerLink):
         fb_ids = set(range(FB_ID0, FB_ID0 + self.n_thr))
         for m in self._recv_expected(self.node_bus, fb_ids, n_fb):
             node.rx_can(m.arbitration_id, bytes(m.data), t_us)
+        for line, end in enumerate(self._nmea_ends):
+            node.rx_nmea(line, end.read(), t_us)
         for end in self._mav_ends:
             data = end.read()
             if data:

@@ -92,6 +92,8 @@ class NodeCore:
                 raise RuntimeError(f"parameter {name} = {value} refused: {status_name(ffi, st)}")
         self.n_thr = int(self.node.cfg.ctrl.alloc.n_thr)
         self.dt_s = float(self.node.cfg.ctrl.dt_s)
+        #: NMEA 0183 lines (nav_protocol "nmea"): one parser each, the GNSS receiver's and the gyrocompass's
+        self.nmea: list[Any] = []
         self._frames = ffi.new("dp_can_frame_t[]", 64)
         self._mavbuf = ffi.new("uint8_t[]", 8192)
         self._data = ffi.new("uint8_t[8]")
@@ -110,6 +112,23 @@ class NodeCore:
         if not data:
             return 0
         return int(self.lib.dp_node_rx_mavlink(self.node, data, len(data), t_us))
+
+    def open_nmea(self, n_lines: int = 2) -> None:
+        """n_lines NMEA parsers with the default configuration (dp_nmea_default_cfg), for rx_nmea."""
+        for _ in range(n_lines):
+            cfg = self.ffi.new("dp_nmea_cfg_t *")
+            self.lib.dp_nmea_default_cfg(cfg)
+            p = self.ffi.new("dp_nmea_t *")
+            st = self.lib.dp_nmea_init(p, cfg)
+            if st != 0:
+                raise RuntimeError(f"dp_nmea_init refused the default configuration: {status_name(self.ffi, st)}")
+            self.nmea.append(p)
+
+    def rx_nmea(self, line: int, data: bytes, t_us: int) -> int:
+        """Bytes received on NMEA line ``line`` (dp_node_rx_nmea)."""
+        if not data:
+            return 0
+        return int(self.lib.dp_node_rx_nmea(self.node, self.nmea[line], data, len(data), t_us))
 
     def tick(self, t_us: int) -> int:
         self.last_status = int(self.lib.dp_node_tick(self.node, t_us))

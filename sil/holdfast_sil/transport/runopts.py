@@ -27,8 +27,10 @@ def reexec_in_netns() -> None:
     os.execvp(argv[0], argv)
 
 
-def open_link(kind: str, scn: Scenario, variant: str, gcs: str | None, operator: bool = True) -> ControllerLink:
-    """The run's link; operator=False: the built-in operator never engages (a ground station does)."""
+def open_link(kind: str, scn: Scenario, variant: str, gcs: str | None, operator: bool = True,
+              nav_protocol: str = "mavlink") -> ControllerLink:
+    """The run's link; operator=False: the built-in operator never engages (a ground station does);
+    nav_protocol "nmea": the nav sensors on NMEA 0183 lines (the lockstep transports virtual and vcan)."""
     t = TRANSPORTS[kind]
     if not t.wire:
         if not gcs and operator:
@@ -37,9 +39,18 @@ def open_link(kind: str, scn: Scenario, variant: str, gcs: str | None, operator:
         what = "--gcs" if gcs else "--no-operator"
         raise LinkError(f"{what} needs the node on a wire: --transport {', '.join(wires[:-1])} or {wires[-1]} "
                         f"(the {kind} link calls the control core directly and speaks no MAVLink)")
+    if nav_protocol != "mavlink" and t.module != "holdfast_sil.transport.lockstep":
+        raise LinkError(f"--nav-protocol {nav_protocol}: the lockstep node transports (virtual, vcan) only; {kind} "
+                        "takes nav on MAVLink")
     if t.needs == "netns" and not in_private_netns():
         reexec_in_netns()
+    from ..sim import node_lag_params
     options: dict[str, object] = {"gcs": gcs, "engage": operator}
+    lags = node_lag_params(scn)  # the sensors' latencies, for a node running the estimator
+    if lags:
+        options["node_params"] = lags
+    if nav_protocol != "mavlink":
+        options["nav_protocol"] = nav_protocol
     if gcs and t.lockstep:
         options["realtime"] = True
     return make_link(kind, scn.ctrl_cfg, len(scn.specs), variant, **options)

@@ -19,6 +19,7 @@ from pymavlink.dialects.v20 import common as mav2  # type: ignore[import-untyped
 from .faults import FrameImpairment, WirePlan
 from .gcs import GCS_MODE_HOLD, MODE_AUTO, OPERATOR_SYSID, GroundStation
 from .mavlink import ByteLink, NavSensor
+from .nmea import NmeaNavSensor
 from .thruster_drive import DriveBus, load_dbc
 
 #: MAVLink component ids of the nav references: A (MAV_COMP_ID_GPS) and B (MAV_COMP_ID_GPS2)
@@ -93,9 +94,18 @@ class World:
     def __init__(self, bus: can.BusABC, n_thr: int, f_max_N: Sequence[float], op_link: ByteLink,
                  nav_link: ByteLink, plan: WirePlan | None, datum: tuple[float, float], cmd_timeout_s: float,
                  engage: bool, f_min_N: Sequence[float] | None = None, nav_sources: int = 1,
-                 ref_bias: RefBias | None = None, dbc_file: Path | None = None) -> None:
+                 ref_bias: RefBias | None = None, dbc_file: Path | None = None, nav_protocol: str = "mavlink",
+                 nmea_links: tuple[ByteLink, ByteLink] | None = None) -> None:
         if nav_sources not in (1, 2):
             raise ValueError(f"nav_sources = {nav_sources!r}: expected 1 or 2")
+        if nav_protocol not in ("mavlink", "nmea"):
+            raise ValueError(f"nav_protocol = {nav_protocol!r}: expected 'mavlink' or 'nmea'")
+        if nav_protocol == "nmea" and (nav_sources != 1 or nmea_links is None):
+            raise ValueError("nav_protocol 'nmea': one nav source, and the GNSS and gyro lines (nmea_links)")
+        #: NMEA 0183 instead of MAVLink nav: GGA on the GNSS line, HDT on the gyrocompass's (.nmea)
+        self.nmea = NmeaNavSensor(datum) if nav_protocol == "nmea" else None
+        if nmea_links is not None:
+            self.nmea_gnss, self.nmea_gyro = nmea_links
         self.plan = plan or WirePlan()
         self.impairment = FrameImpairment(seed=self.plan.seed)
         # dbc_file: the vessel's DBC (holdfast_sil.dbc: its thrust scaling); None: the shipped one
@@ -188,23 +198,29 @@ class World:
             if frozen is None:
                 frozen = self._nav_frozen[s] = ([float(x) for x in eta], [float(x) for x in nu])
             if gnss and not both:
-                gpi = nav.messages(t_wire, *frozen)[0]
-                att = nav.messages(t_wire, eta, nu)[1]
-                self._write_nav(nav, [gpi, att], fresh)
+                self._write_nav(nav, t_wire, frozen, (eta, nu), fresh)
                 return
             eta, nu = frozen
         else:
             self._nav_frozen[s] = None
         for f in self._active("nav_offset", t, s):
             eta = [float(eta[0]) + f.dx_m, float(eta[1]) + f.dy_m, float(eta[2])]
-        self._write_nav(nav, nav.messages(t_wire, eta, nu), fresh)
+        self._write_nav(nav, t_wire, (eta, nu), (eta, nu), fresh)
 
-    def _write_nav(self, nav: NavSensor, msgs: list[Any], fresh: tuple[bool, bool] | None) -> None:
-        """GLOBAL_POSITION_INT, ATTITUDE (msgs) onto the nav link: both, or those fresh names."""
-        if fresh is not None:
-            msgs = [m for m, new in zip(msgs, fresh, strict=True) if new]
+    def _write_nav(self, nav: NavSensor, t_wire: float, pos: tuple[Sequence[float], Sequence[float]],
+                   att: tuple[Sequence[float], Sequence[float]], fresh: tuple[bool, bool] | None) -> None:
+        """The position (from the pose pos) and the heading (from att) onto the nav link(s): both, or the fresh
+        ones. MAVLink: GLOBAL_POSITION_INT + ATTITUDE on nav_link; NMEA: GGA on the GNSS line, HDT on the gyro's."""
+        send = fresh if fresh is not None else (True, True)
+        if self.nmea is not None:
+            if send[0]:
+                self.nmea_gnss.write(self.nmea.gga(t_wire, pos[0]))
+            if send[1]:
+                self.nmea_gyro.write(self.nmea.hdt(att[0]))
+            return
+        msgs = [nav.messages(t_wire, *pos)[0], nav.messages(t_wire, *att)[1]]
         nav.n_sent += 1
-        self.nav_link.write(b"".join(nav.codec.pack(m) for m in msgs))
+        self.nav_link.write(b"".join(nav.codec.pack(m) for m, new in zip(msgs, send, strict=True) if new))
 
     def ready(self, eta_d: Sequence[float]) -> bool:
         """AUTO acknowledged and the setpoint on eta_d acknowledged."""
