@@ -176,8 +176,8 @@ def test_pil_board_timer_ticks_in_real_time() -> None:
 def test_pil_refuses_a_configuration_it_cannot_take() -> None:
     """The board runs its built-in configuration: a difference no node parameter expresses is refused before
     QEMU starts (no process)."""
-    scn = load_scenario(SCN, {"config.law.K1": [0.1, 0.1, 0.1]})
+    scn = load_scenario(SCN, {"config.model.D": [[1.0e4, 0.0, 0.0], [0.0, 2.0e4, 0.0], [0.0, 0.0, 3.0e7]]})
     t0 = time.monotonic()
-    with pytest.raises(Exception, match="law.K1"):
+    with pytest.raises(Exception, match="model.D"):
         _pil(scn)
     assert time.monotonic() - t0 < 5.0

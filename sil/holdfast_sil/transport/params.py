@@ -21,22 +21,53 @@ def _vec(path: str, name: str) -> dict[str, str]:
     return {f"{path}[{i}]": f"{name}_{a}" for i, a in enumerate(_AXES)}
 
 
-#: configuration path -> node parameter (the paths the seagoing and bias scenarios change; extend as needed)
+#: parameter -> configuration path of its scalar field (firmware/node/dp_node_param.c, the ctrl.* rows)
+_SCALAR = {
+    "OBS_KIND": "obs.kind", "OBS_R": "obs.r",
+    "LAW_KIND": "law.kind", "LAW_PHIDOT": "law.phidot_mode", "LAW_THETA": "law.theta_mode", "LAW_R1": "law.r1",
+    "LAW_RHO": "law.rho", "LAW_R2": "law.r2", "PID_FF": "law.pid_ff",
+    "ADS_ENABLE": "ads.enable",
+    "ALC_ENABLE": "alloc_enable", "ALC_N_THR": "alloc.n_thr", "ALC_MAX_ITER": "alloc.max_iter",
+    "ALC_FTURN": "alloc.f_turn_N", "ALC_FREF": "alloc.f_ref_N", "ALC_LREF": "alloc.l_ref_m",
+    "ALC_FBIAS": "alloc.f_bias_N", "ALC_UBIAS": "alloc.U_bias", "ALC_BIAS_ON": "alloc.bias_util_on",
+    "ALC_BIAS_OFF": "alloc.bias_util_off", "ALC_QPOW": "alloc.Q_pow", "ALC_THOLD": "alloc.T_hold_s",
+    "LIM_POS_ERR": "limits.pos_err_max_m", "LIM_SPEED": "limits.speed_max_m_s",
+    "LIM_YAWRATE": "limits.yaw_rate_max_rad_s",
+    "CSQ_ENABLE": "conseq.enable", "CSQ_TAU": "conseq.tau_f_s", "CSQ_MARGIN": "conseq.margin",
+    "CSQ_UTIL_ON": "conseq.util_on", "CSQ_UTIL_OFF": "conseq.util_off", "CSQ_NITER": "conseq.n_iter",
+    "CSQ_ITCASE": "conseq.iter_case",
+    "EST_MODE": "nav.mode", "EST_EXPL": "nav.explicit_gains", "EST_REACQ_N": "nav.reacq_n",
+    "EST_GATE_POS": "nav.gate_pos_m", "EST_GATE_PRATE": "nav.gate_pos_rate_m_s", "EST_GATE_HDG": "nav.gate_hdg_rad",
+    "EST_GATE_HRATE": "nav.gate_hdg_rate_rad_s", "EST_CORR_DT": "nav.corr_dt_max_s", "EST_LAG_MAX": "nav.lag_max_s",
+    "EST_STALE_POS": "nav.stale_pos_s", "EST_STALE_HDG": "nav.stale_hdg_s",
+}
+#: parameter prefix -> configuration path of its 3-vector (suffixes _X, _Y, _N)
+_VEC = {
+    "OBS_LD": "obs.L_d", "OBS_EPS0": "obs.eps0", "OBS_K0": "obs.K0", "OBS_LMAX": "obs.L_hat_max",
+    "LAW_K1": "law.K1", "LAW_EPS1": "law.eps1", "LAW_LAM": "law.lambda", "LAW_K2": "law.K2", "LAW_EPS2": "law.eps2",
+    "LAW_TAUMAX": "law.tau_max", "NIT_K1": "law.nitsm_k1", "NIT_K2": "law.nitsm_k2", "NIT_K3": "law.nitsm_k3",
+    "NIT_K4": "law.nitsm_k4", "LAW_INTMAX": "law.int_max", "PID_KP": "law.pid_Kp", "PID_KI": "law.pid_Ki",
+    "PID_KD": "law.pid_Kd", "ADS_KCHI": "ads.K_chi", "ADS_CHIMAX": "ads.chi_max", "ALC_W": "alloc.W",
+    "EST_W0": "nav.omega0_rad_s", "EST_WC": "nav.omega_c_rad_s", "EST_K3": "nav.k3", "EST_K4": "nav.k4",
+    "EST_LAM": "nav.lambda", "EST_ZETA": "nav.zeta_n", "EST_TB": "nav.T_b_s", "EST_K11": "nav.K11",
+    "EST_K12": "nav.K12", "EST_K2": "nav.K2",
+}
+#: per thruster k (1-based): parameter suffix -> configuration path with {i} = k - 1
+_THR = {
+    "X": "alloc.thr[{i}].x_m", "Y": "alloc.thr[{i}].y_m", "FMIN": "alloc.thr[{i}].f_min_N",
+    "FMAX": "alloc.thr[{i}].f_max_N", "DFUP": "alloc.thr[{i}].df_up_N_s", "DFDN": "alloc.thr[{i}].df_dn_N_s",
+    "DAMAX": "alloc.thr[{i}].dalpha_max_rad_s", "Q": "alloc.Q[{i}]", "U": "alloc.U[{i}]",
+    "KIND": "alloc.thr[{i}].kind", "AFIX": "alloc.thr[{i}].alpha_fixed_rad", "ABIAS": "alloc.alpha_bias_rad[{i}]",
+}
+N_THR_MAX = 8
+
+#: configuration path -> node parameter: every controller field with a parameter (tested against the C table,
+#: tests/python/test_node_params_map.py); "law.K_chi" is the older name of ads.K_chi in scenario files
 PARAM_OF_PATH: dict[str, str] = {
-    **_vec("ads.K_chi", "ADS_KCHI"), **_vec("law.K_chi", "ADS_KCHI"),
-    "alloc.f_bias_N": "ALC_FBIAS", "alloc.U_bias": "ALC_UBIAS", "alloc.bias_util_on": "ALC_BIAS_ON",
-    "alloc.bias_util_off": "ALC_BIAS_OFF", "alloc.Q_pow": "ALC_QPOW", "alloc.T_hold_s": "ALC_THOLD",
-    **{f"alloc.alpha_bias_rad[{i}]": f"THR{i + 1}_ABIAS" for i in range(8)},
-    "obs.kind": "OBS_KIND", "law.kind": "LAW_KIND", "ads.enable": "ADS_ENABLE",
-    **_vec("law.pid_Kp", "PID_KP"), **_vec("law.pid_Ki", "PID_KI"), **_vec("law.pid_Kd", "PID_KD"),
-    "law.pid_ff": "PID_FF",
-    "nav.mode": "EST_MODE", **_vec("nav.omega0_rad_s", "EST_W0"), **_vec("nav.omega_c_rad_s", "EST_WC"),
-    **_vec("nav.k3", "EST_K3"), **_vec("nav.k4", "EST_K4"), **_vec("nav.lambda", "EST_LAM"),
-    **_vec("nav.zeta_n", "EST_ZETA"), **_vec("nav.T_b_s", "EST_TB"), "nav.explicit_gains": "EST_EXPL",
-    **_vec("nav.K11", "EST_K11"), **_vec("nav.K12", "EST_K12"), **_vec("nav.K2", "EST_K2"),
-    "nav.gate_pos_m": "EST_GATE_POS", "nav.gate_pos_rate_m_s": "EST_GATE_PRATE", "nav.gate_hdg_rad": "EST_GATE_HDG",
-    "nav.gate_hdg_rate_rad_s": "EST_GATE_HRATE", "nav.reacq_n": "EST_REACQ_N", "nav.corr_dt_max_s": "EST_CORR_DT",
-    "nav.lag_max_s": "EST_LAG_MAX", "nav.stale_pos_s": "EST_STALE_POS", "nav.stale_hdg_s": "EST_STALE_HDG",
+    **{path: name for name, path in _SCALAR.items()},
+    **{k: v for pre, path in _VEC.items() for k, v in _vec(path, pre).items()},
+    **_vec("law.K_chi", "ADS_KCHI"),
+    **{path.format(i=k - 1): f"THR{k}_{suf}" for k in range(1, N_THR_MAX + 1) for suf, path in _THR.items()},
 }
 
 #: set after every other parameter: switching the estimator on validates its whole set at once (dp_nav_check),
