@@ -30,7 +30,8 @@ def _table_paths() -> dict[str, str]:
     for m in re.finditer(r'\bPV3\("([A-Z_0-9]+)",\s*ctrl\.([\w.\[\]]+)', TABLE):
         for i, a in enumerate("XYN"):
             out[f"{m.group(1)}_{a}"] = f"{m.group(2)}[{i}]"
-    for m in re.finditer(r'P[R]?\("THR" #i "_([A-Z]+)",(?:\s*PT_\w+,\s*\w+,)?\s*ctrl\.([\w.]+)\[i - 1\]([\w.]*)', TABLE):
+    thr = r'P[R]?\("THR" #i "_([A-Z]+)",(?:\s*PT_\w+,\s*\w+,)?\s*ctrl\.([\w.]+)\[i - 1\]([\w.]*)'
+    for m in re.finditer(thr, TABLE):
         out[f"THR1_{m.group(1)}"] = f"{m.group(2)}[0]{m.group(3)}"
     return out
 
