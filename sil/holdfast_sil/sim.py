@@ -164,9 +164,8 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
         from .link import InProcessLink
         if not isinstance(link, InProcessLink):
             if not hasattr(link, "nav_samples"):
-                raise RuntimeError(f"{scn.name}: controller.nav = 'wave_filter' runs in process and over the "
-                                   f"lockstep wire transports (virtual, vcan); {type(link).__name__} does not send "
-                                   "nav as the sensors deliver it (docs/sil.md, At sea)")
+                raise RuntimeError(f"{scn.name}: controller.nav = 'wave_filter' needs a link that sends nav as "
+                                   f"the sensors deliver it; {type(link).__name__} does not (docs/sil.md, At sea)")
             # over a wire the node runs the estimator: the world sends each sample once, as it is delivered, and
             # the node flags it (docs/node.md, "The navigation estimator in the node")
             link.nav_samples = True

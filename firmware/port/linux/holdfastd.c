@@ -89,7 +89,7 @@ typedef struct {
 } holdfastd_stats_t;
 
 static dp_node_t g_node; /* static storage: about 20 KiB, the daemon's only large object */
-static dp_pstore_t g_store; /* the parameter store's state and image buffer (static, 7 KiB) */
+static dp_pstore_t g_store; /* the parameter store's state and image buffer (static, 8 KiB) */
 static dp_pstore_file_t g_store_file;
 static volatile sig_atomic_t g_stop;
 
