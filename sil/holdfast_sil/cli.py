@@ -210,7 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(a wire transport; lockstep runs are then paced to real time)")
     r.add_argument("--nav-protocol", choices=["mavlink", "nmea"], default="mavlink",
                    help="how the nav sensors talk to the node over a wire: MAVLink GLOBAL_POSITION_INT + ATTITUDE, "
-                        "or NMEA 0183 GGA + HDT on lines of their own (virtual and vcan transports)")
+                        "or NMEA 0183 GGA + HDT (virtual, vcan: lines of their own; vcan-daemon: UDP datagrams to "
+                        "holdfastd's --nmea-udp port)")
     r.add_argument("--no-operator", action="store_true",
                    help="the built-in operator (MAVLink system 245) never engages DP: a ground station does; "
                         "without it the operator engages at the start and hands over as soon as a GCS speaks")

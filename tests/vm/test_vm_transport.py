@@ -234,3 +234,28 @@ def test_d_holdfastd_runs_the_estimator_at_sea_switched_on_by_parameters():
     assert stats["node"]["n_param_set_rejected"] == 0 and stats["node"]["n_param_set_ok"] == len(link.params)
     assert d.max() < 3.0                      # on station (in process: 1.77 m over these 40 s; docs/node.md)
     assert link.late <= 0.25 * link.k
+
+
+def test_e_holdfastd_takes_the_sensors_as_nmea_at_sea():
+    """The same, with the GNSS and the gyrocompass sending NMEA 0183 (GGA, HDT by pynmeagps) as UDP datagrams to
+    holdfastd's --nmea-udp port: its parser accepts every sentence and the estimator takes one fix per GGA."""
+    scn = scenario.load_scenario("seagoing-hs25-est", {"duration_s": 40.0})
+    link = DaemonLink(scn.ctrl_cfg, len(scn.specs), "double", program="holdfastd", can_kind="socketcan",
+                      channel="vcan0", node_params=sim.node_lag_params(scn), nav_protocol="nmea")
+    try:
+        res = sim.run(scn, link=link)
+        stats = link.stop(signal.SIGTERM)
+        sent = (link.world.nmea.n_gga, link.world.nmea.n_hdt)
+    finally:
+        link.close()
+    fixes = int(np.count_nonzero(np.asarray(res.info["inputs"]["meas_flags"]) & 1))
+    e = res.error()
+    d = np.hypot(e[:, 0], e[:, 1])
+    u, est = stats["nmea"]["udp"], stats["nav_est"]
+    print(f"\n(e) holdfastd on NMEA over UDP: {sent[0]} GGA + {sent[1]} HDT sent, {u['accepted']} accepted, "
+          f"{est['n_accepted_pos']} fixes taken by the estimator; max LF position error {d.max():.2f} m")
+    assert u["sentences"] == u["accepted"] == sum(sent) and stats["nmea"]["node_refused"] == 0
+    assert est["mode"] == 1 and fixes <= est["n_accepted_pos"] <= fixes + link.n_engage_periods
+    assert stats["node"]["mode"] == 1 and stats["node"]["n_nav_stale_ticks"] == 0
+    assert d.max() < 3.0
+    assert link.late <= 0.25 * link.k

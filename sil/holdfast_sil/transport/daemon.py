@@ -50,7 +50,7 @@ class DaemonLink(ControllerLink):
                  cmd_timeout_s: float = 0.5, engage: bool = True, node_params: dict[str, float] | None = None,
                  f_max_N: Sequence[float] | None = None, start_timeout_s: float = 60.0,
                  engage_timeout_s: float = 30.0, extra_args: Sequence[str] = (), check_config: bool = True,
-                 step_setpoint: bool = True) -> None:
+                 step_setpoint: bool = True, nav_protocol: str = "mavlink") -> None:
         self.core = load_core(variant)
         self.n_thr = n_thr
         self.dt_s = float(ctrl_cfg["dt_s"])
@@ -96,6 +96,21 @@ class DaemonLink(ControllerLink):
             if gcs:
                 host, port = _gcs_peer(gcs)
                 args += ["--mav-peer", f"{host}:{port}"]
+            nmea_links = None
+            if nav_protocol == "nmea":
+                # the GNSS and the gyrocompass as NMEA 0183 datagrams to holdfastd's --nmea-udp port (one parser
+                # there reads both, as on a ship's IEC 61162-450 network); MAVLink stays the operator's link
+                if program != "holdfastd":
+                    raise LinkError("nav_protocol 'nmea' needs holdfastd (its --nmea-udp input)")
+                probe = UdpLink(("127.0.0.1", 0))
+                nmea_port = probe.port
+                probe.close()
+                nmea = UdpLink(("127.0.0.1", 0), peers=[("127.0.0.1", nmea_port)], max_peers=0)
+                self._handles.append(nmea)
+                nmea_links = (nmea, nmea)
+                args += ["--nmea-udp", f"127.0.0.1:{nmea_port}"]
+            elif nav_protocol != "mavlink":
+                raise LinkError(f"nav_protocol {nav_protocol!r}: expected 'mavlink' or 'nmea'")
             if program == "holdfastd":
                 if not HOLDFASTD.exists():
                     raise LinkError(f"{HOLDFASTD} is not built (make holdfastd)")
@@ -112,8 +127,8 @@ class DaemonLink(ControllerLink):
             fmax = list(f_max_N) if f_max_N is not None else [float(t["f_max_N"]) for t in ctrl_cfg["alloc"]["thr"]]
             fmin = [float(t["f_min_N"]) for t in ctrl_cfg["alloc"]["thr"]]  # < 0: reverse thrust (D-ALLOC-10)
             self.world = World(self.bus, n_thr, fmax, self.mav, self.mav, plan, datum, cmd_timeout_s, engage,
-                               f_min_N=fmin,
-                           dbc_file=dbcmod.dbc_path(dbcmod.thrust_factors(ctrl_cfg)))
+                               f_min_N=fmin, dbc_file=dbcmod.dbc_path(dbcmod.thrust_factors(ctrl_cfg)),
+                               nav_protocol=nav_protocol, nmea_links=nmea_links)
             self._wait_started(start_timeout_s)
         except Exception:
             self.close()

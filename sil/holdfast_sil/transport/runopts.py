@@ -30,7 +30,8 @@ def reexec_in_netns() -> None:
 def open_link(kind: str, scn: Scenario, variant: str, gcs: str | None, operator: bool = True,
               nav_protocol: str = "mavlink") -> ControllerLink:
     """The run's link; operator=False: the built-in operator never engages (a ground station does);
-    nav_protocol "nmea": the nav sensors on NMEA 0183 lines (the lockstep transports virtual and vcan)."""
+    nav_protocol "nmea": the nav sensors on NMEA 0183 (virtual, vcan: lines of their own; vcan-daemon: datagrams to
+    holdfastd's --nmea-udp port)."""
     t = TRANSPORTS[kind]
     if not t.wire:
         if not gcs and operator:
@@ -39,9 +40,10 @@ def open_link(kind: str, scn: Scenario, variant: str, gcs: str | None, operator:
         what = "--gcs" if gcs else "--no-operator"
         raise LinkError(f"{what} needs the node on a wire: --transport {', '.join(wires[:-1])} or {wires[-1]} "
                         f"(the {kind} link calls the control core directly and speaks no MAVLink)")
-    if nav_protocol != "mavlink" and t.module != "holdfast_sil.transport.lockstep":
-        raise LinkError(f"--nav-protocol {nav_protocol}: the lockstep node transports (virtual, vcan) only; {kind} "
-                        "takes nav on MAVLink")
+    if nav_protocol != "mavlink" and not (t.module == "holdfast_sil.transport.lockstep" or
+                                          t.options.get("program") == "holdfastd"):
+        raise LinkError(f"--nav-protocol {nav_protocol}: the node transports virtual, vcan and vcan-daemon "
+                        f"(holdfastd's --nmea-udp) only; {kind} takes nav on MAVLink")
     if t.needs == "netns" and not in_private_netns():
         reexec_in_netns()
     from ..sim import node_lag_params
