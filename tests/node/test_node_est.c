@@ -351,6 +351,16 @@ static void test_the_estimator_is_switched_on_and_tuned_by_parameters(void **sta
     /* a shorter sea: T1 6.7 s, w0 = 4.85 / T1 */
     assert_int_equal(dp_node_param_set(n, "EST_W0_X", 0.72f), DP_OK);
     assert_float_equal(n->cfg.ctrl.nav.omega0_rad_s[0], 0.72, 1e-6);
+    /* bad values: NaN, infinity, out of the table's range, a fraction for an integer: refused, nothing changed */
+    const double w0_before = n->cfg.ctrl.nav.omega0_rad_s[1];
+    assert_int_not_equal(dp_node_param_set(n, "EST_W0_Y", NAN), DP_OK);
+    assert_int_not_equal(dp_node_param_set(n, "EST_W0_Y", INFINITY), DP_OK);
+    assert_int_not_equal(dp_node_param_set(n, "EST_W0_Y", 5.0f), DP_OK);
+    assert_int_not_equal(dp_node_param_set(n, "EST_REACQ_N", 2.5f), DP_OK);
+    assert_int_not_equal(dp_node_param_set(n, "EST_EXPL", 8.0f), DP_OK);
+    assert_float_equal(n->cfg.ctrl.nav.omega0_rad_s[1], w0_before, 0.0);
+    assert_int_equal(n->cfg.ctrl.nav.reacq_n, 3u);
+    assert_int_equal(n->cfg.ctrl.nav.explicit_gains, 0u);
     assert_int_equal(dp_node_param_set(n, "EST_MAX_MS", 3000.0f), DP_OK);
     assert_int_equal(n->cfg.est_max_us, 3000000u);
     assert_int_not_equal(dp_node_param_set(n, "EST_MAX_MS", 700000.0f), DP_OK);
