@@ -283,3 +283,24 @@ def test_through_the_node_two_references_carry_each_other_and_a_total_loss_is_br
     for t0, t1, margin in ((100.0, 135.0, 0.3), (160.0, 185.0, 0.3), (210.0, 260.0, 2.5)):
         w = (r.t >= t0) & (r.t < t1)
         assert rad[w].max() <= rad_ref[w].max() + margin, (t0, rad[w].max(), rad_ref[w].max())
+
+
+def test_through_the_node_a_frozen_reference_is_caught_by_the_other() -> None:
+    """DP2 at sea: reference A's GNSS frozen for 50 s (its last fix repeated with fresh time stamps, its gyro
+    live). The selection's cross-check declares it frozen within a few fixes, B carries every fix into the
+    estimator, and the ship stays as without the fault (a single frozen reference: docs/node.md, measured)."""
+    from holdfast_sil.transport.faults import WireFault, WirePlan
+    from holdfast_sil.transport.world import RefBias
+    plan = WirePlan([WireFault("gnss_freeze", 150.0, 200.0, source=0)])
+    r, info, log = _wire_plan("seagoing-hs25-est", 230.0, plan=plan, nav_sources=2, ref_bias=RefBias())
+    ref, _, _ = _wire_plan("seagoing-hs25-est", 230.0, nav_sources=2, ref_bias=RefBias())
+    t, alarms = log[:, 0], log[:, 1].astype(np.uint32)
+    frozen = (alarms & (1 << 11)) != 0                                   # DP_NODE_ALARM_NAV_FROZEN
+    t_on = float(t[frozen].min())
+    assert 150.0 < t_on <= 154.0, t_on                                  # measured 152.3 s
+    assert frozen[(t > t_on) & (t < 200.0)].all() and not frozen[t > 201.0].any()
+    assert "nav A frozen" in info["texts"] and "nav A out of use" in info["texts"]
+    assert np.all(log[:, 2] == MODE_AUTO) and not np.any(alarms[t > 20.0] & ALARM_EST_STALE)
+    assert _taken(log, 150.0, 200.0) == _fixes(r, 150.0, 200.0) == 50  # B's, every one
+    w = (r.t >= 150.0) & (r.t < 210.0)
+    assert _lf_radius(r)[w].max() <= _lf_radius(ref)[w].max() + 0.3
