@@ -841,7 +841,7 @@ static void est_anchor_monitors(dp_node_t *self, uint64_t t_us)
         y[k] = e->eta_hat[k] + e->xi[k][1];
     }
     for (k = 0u; k < dp_node_navsel_count(self); ++k) {
-        dp_mon_t *m = (k == 0u) ? &self->mon : &self->navsel.mon_b[k - 1u];
+        dp_mon_t *m = dp_node_navsel_mon(self, k);
         const int pos = m->pos.have && ((dp_real_t)(t_us - m->pos.t_acc_us) > self->cfg.ctrl.nav.stale_pos_s * us);
         const int att = m->att.have && ((dp_real_t)(t_us - m->att.t_acc_us) > self->cfg.ctrl.nav.stale_hdg_s * us);
         if (pos || att) {

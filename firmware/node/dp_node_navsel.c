@@ -35,7 +35,7 @@ void dp_node_nav_body_speed(dp_node_t *self)
 
 #define MASK_DR 0x80u /* "set" of the dead-reckoned output */
 
-static dp_mon_t *src_mon(dp_node_t *self, unsigned k)
+dp_mon_t *dp_node_navsel_mon(dp_node_t *self, unsigned k)
 {
     return (k == 0u) ? &self->mon : &self->navsel.mon_b[k - 1u];
 }
@@ -175,7 +175,7 @@ static int select_pos(dp_node_t *self, uint64_t t_us)
     uint64_t t_new = 0u;
     for (k = 0u; k < n; ++k) {
         dp_navsel_src_t *s = &ns->src[k];
-        if (s->have_pos && !src_mon(self, k)->pos.rejecting && age_s(t_us, s->t_pos_us) <= stale_s) {
+        if (s->have_pos && !dp_node_navsel_mon(self, k)->pos.rejecting && age_s(t_us, s->t_pos_us) <= stale_s) {
             usable |= (uint8_t)(1u << k);
         } else {
             s->in_pos = 0u;
@@ -225,7 +225,7 @@ static int select_pos(dp_node_t *self, uint64_t t_us)
         int best = -1;
         uint64_t t_best = 0u;
         for (k = 0u; k < n; ++k) {
-            const dp_mon_t *mk = src_mon(self, k);
+            const dp_mon_t *mk = dp_node_navsel_mon(self, k);
             if (!dp_node_est_mode(self) && ns->src[k].have_pos && dp_mon_dr_valid(mk, &mk->pos, t_us) &&
                 mk->pos.t_acc_us >= t_best) {
                 best = (int)k;
@@ -237,7 +237,7 @@ static int select_pos(dp_node_t *self, uint64_t t_us)
             ns->mask_pos = 0u; /* nothing to give: nav goes stale; the first source back is taken as it is */
             return 0;
         } else {
-            const dp_mon_t *mk = src_mon(self, (unsigned)best);
+            const dp_mon_t *mk = dp_node_navsel_mon(self, (unsigned)best);
             dp_vec3_t v_ned;
             dp_rot_mul(v_ned, mk->eta_dr[2], mk->nu_dr);
             x = mk->eta_dr[0];
@@ -306,7 +306,7 @@ static int select_att(dp_node_t *self, uint64_t t_us)
     uint64_t t_new = 0u;
     for (k = 0u; k < n; ++k) {
         dp_navsel_src_t *s = &ns->src[k];
-        if (s->have_att && !src_mon(self, k)->att.rejecting && age_s(t_us, s->t_att_us) <= stale_s) {
+        if (s->have_att && !dp_node_navsel_mon(self, k)->att.rejecting && age_s(t_us, s->t_att_us) <= stale_s) {
             usable |= (uint8_t)(1u << k);
         } else {
             s->in_att = 0u;
@@ -349,7 +349,7 @@ static int select_att(dp_node_t *self, uint64_t t_us)
         int best = -1;
         uint64_t t_best = 0u;
         for (k = 0u; k < n; ++k) {
-            const dp_mon_t *mk = src_mon(self, k);
+            const dp_mon_t *mk = dp_node_navsel_mon(self, k);
             if (!dp_node_est_mode(self) && ns->src[k].have_att && dp_mon_dr_valid(mk, &mk->att, t_us) &&
                 mk->att.t_acc_us >= t_best) {
                 best = (int)k;
@@ -361,8 +361,8 @@ static int select_att(dp_node_t *self, uint64_t t_us)
             ns->mask_att = 0u;
             return 0;
         }
-        psi = src_mon(self, (unsigned)best)->eta_dr[2];
-        r = src_mon(self, (unsigned)best)->nu_dr[2];
+        psi = dp_node_navsel_mon(self, (unsigned)best)->eta_dr[2];
+        r = dp_node_navsel_mon(self, (unsigned)best)->nu_dr[2];
         t_new = t_us;
         mask = MASK_DR;
     }
@@ -405,7 +405,7 @@ static void update(dp_node_t *self, uint64_t t_us)
         dp_node_nav_body_speed(self);
     }
     for (k = 0u; k < ns->n_src; ++k) {
-        const dp_mon_t *mk = src_mon(self, k);
+        const dp_mon_t *mk = dp_node_navsel_mon(self, k);
         dp_navsel_src_t *s = &ns->src[k];
         uint8_t f = 0u;
         if (mk->pos.frozen || mk->att.frozen) {
@@ -438,7 +438,7 @@ static void update(dp_node_t *self, uint64_t t_us)
 static uint8_t peer_live(dp_node_t *self, unsigned k)
 {
     unsigned j;
-    const uint64_t t_k = src_mon(self, k)->pos.t_acc_us;
+    const uint64_t t_k = dp_node_navsel_mon(self, k)->pos.t_acc_us;
     for (j = 0u; j < self->navsel.n_src; ++j) {
         if (j != k && self->navsel.src[j].in_pos && self->navsel.src[j].t_move_us > t_k) {
             return 1u;
@@ -459,7 +459,7 @@ dp_status_t dp_node_navsel_pos(dp_node_t *self, unsigned k, dp_real_t x, dp_real
         dp_count(&self->n_nav_rejected);
         return DP_ERR_INVAL;
     }
-    m = src_mon(self, k);
+    m = dp_node_navsel_mon(self, k);
     s = &self->navsel.src[k];
     raw[0] = lat_e7; /* the raw fields of the frozen test, as the core's single-source hook (mon_nav_pos) */
     raw[1] = lon_e7;
@@ -502,7 +502,7 @@ dp_status_t dp_node_navsel_att(dp_node_t *self, unsigned k, dp_real_t yaw, dp_re
         dp_count(&self->n_nav_rejected);
         return DP_ERR_INVAL;
     }
-    m = src_mon(self, k);
+    m = dp_node_navsel_mon(self, k);
     s = &self->navsel.src[k];
     f[0] = (float)yaw; /* ATTITUDE carries floats: their bit images (as mon_nav_att) */
     f[1] = (float)r;
@@ -540,7 +540,7 @@ static void anchor_out_of_use(dp_node_t *self)
         const int pos = pos_ok && ns->src[k].have_pos && !ns->src[k].in_pos && !(ns->held_pos & (1u << k));
         const int att = att_ok && ns->src[k].have_att && !ns->src[k].in_att && !(ns->held_att & (1u << k));
         if (pos || att) {
-            dp_mon_nav_anchor(src_mon(self, k), eta, nu, pos, att);
+            dp_mon_nav_anchor(dp_node_navsel_mon(self, k), eta, nu, pos, att);
         }
     }
 }
@@ -550,11 +550,11 @@ void dp_node_navsel_tick(dp_node_t *self, uint64_t t_us)
     unsigned k;
     sync(self);
     for (k = 1u; k < self->navsel.n_src; ++k) {
-        dp_mon_nav_follow(src_mon(self, k), &self->mon);
+        dp_mon_nav_follow(dp_node_navsel_mon(self, k), &self->mon);
     }
     update(self, t_us);
     anchor_out_of_use(self);
     for (k = 0u; k < self->navsel.n_src; ++k) {
-        dp_mon_nav_tick(src_mon(self, k), &self->ctrl.model, self->out.tau_T, self->out.d_hat);
+        dp_mon_nav_tick(dp_node_navsel_mon(self, k), &self->ctrl.model, self->out.tau_T, self->out.d_hat);
     }
 }

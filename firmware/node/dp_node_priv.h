@@ -148,6 +148,8 @@ void dp_node_nav_body_speed(dp_node_t *self);
 void dp_node_nav_eta_nu(const dp_node_t *self, dp_vec3_t eta, dp_vec3_t nu);
 /** Nav sources configured: 1, or 2 when NAV2_COMPID is set. */
 unsigned dp_node_navsel_count(const dp_node_t *self);
+/** The nav monitor of source k (0: A, dp_node_t.mon; 1: B, navsel.mon_b[0]); k < dp_node_navsel_count. */
+dp_mon_t *dp_node_navsel_mon(dp_node_t *self, unsigned k);
 /** 1 in WAVE_FILTER mode (the controller's estimator gets samples, not a state; docs/node.md). */
 int dp_node_est_mode(const dp_node_t *self);
 /** Source of a nav message from (sysid, compid): 0 (A), 1 (B), or -1 (not a nav source of this node: the
