@@ -289,24 +289,6 @@ class DaemonLink(ControllerLink):
 
 
 
-def config_differences(ctrl_cfg: dict[str, Any], built_from: Path | None = None) -> list[str]:
-    """Paths where ctrl_cfg differs from a built-in configuration: the vessel file ``built_from``, by default the
-    one holdfastd was built from (HOLDFASTD_CONFIG), else config/holdfast.toml."""
-    from .. import config as cfgmod
-    if built_from is None:
-        built_from = HOLDFASTD_CONFIG if HOLDFASTD_CONFIG.exists() else cfgmod.DEFAULT_CONFIG
-    ref = dict(cfgmod.flatten(cfgmod.load(built_from)))
-    out = []
-    for path, value in cfgmod.flatten(ctrl_cfg):
-        r = ref.get(path)
-        if isinstance(value, float) and isinstance(r, float):
-            if abs(value - r) > 1e-9 * max(1.0, abs(r)):
-                out.append(path)
-        elif value != r:
-            out.append(path)
-    return out
-
-
 def _gcs_peer(conn: str) -> tuple[str, int]:
     """(host, port) the daemon should send to for a pymavlink connection string the GCS listens on."""
     body = conn.split(":", 1)[1] if conn.split(":", 1)[0] in ("udp", "udpin", "udpout") else conn

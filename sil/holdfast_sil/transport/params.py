@@ -82,11 +82,26 @@ def _number(value: Any) -> float:
     return float(value)
 
 
+def config_differences(ctrl_cfg: dict[str, Any], built_from: Path) -> list[str]:
+    """Paths where ctrl_cfg differs from the configuration of the vessel file ``built_from`` (floats within a
+    relative 1e-9 count as equal)."""
+    from .. import config as cfgmod
+    ref = dict(cfgmod.flatten(cfgmod.load(built_from)))
+    out = []
+    for path, value in cfgmod.flatten(ctrl_cfg):
+        r = ref.get(path)
+        if isinstance(value, float) and isinstance(r, float):
+            if abs(value - r) > 1e-9 * max(1.0, abs(r)):
+                out.append(path)
+        elif value != r:
+            out.append(path)
+    return out
+
+
 def params_for(ctrl_cfg: dict[str, Any], built_from: Path, what: str) -> dict[str, float]:
     """Parameters, in the order to set them, that turn the configuration of ``built_from`` into ctrl_cfg;
     LinkError naming the differences no parameter sets (``what``: the target, for the message)."""
     from .. import config as cfgmod
-    from .daemon import config_differences
     flat = dict(cfgmod.flatten(ctrl_cfg))
     out: dict[str, float] = {}
     bad = []

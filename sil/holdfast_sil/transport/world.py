@@ -205,7 +205,8 @@ class World:
             self._nav_frozen[s] = None
         for f in self._active("nav_offset", t, s):
             eta = [float(eta[0]) + f.dx_m, float(eta[1]) + f.dy_m, float(eta[2])]
-        self._write_nav(nav, t_wire, (eta, nu), (eta, nu), fresh)
+        pose = (eta, nu)
+        self._write_nav(nav, t_wire, pose, pose, fresh)
 
     def _write_nav(self, nav: NavSensor, t_wire: float, pos: tuple[Sequence[float], Sequence[float]],
                    att: tuple[Sequence[float], Sequence[float]], fresh: tuple[bool, bool] | None) -> None:
@@ -218,7 +219,9 @@ class World:
             if send[1]:
                 self.nmea_gyro.write(self.nmea.hdt(att[0]))
             return
-        msgs = [nav.messages(t_wire, *pos)[0], nav.messages(t_wire, *att)[1]]
+        msgs = nav.messages(t_wire, *pos)
+        if att is not pos:  # a frozen GNSS beside a live gyro: the heading from the live pose
+            msgs[1] = nav.messages(t_wire, *att)[1]
         nav.n_sent += 1
         self.nav_link.write(b"".join(nav.codec.pack(m) for m, new in zip(msgs, send, strict=True) if new))
 
