@@ -35,6 +35,7 @@ class WireRun:
     counters: dict[str, int]
     gate_rejected: int      # fixes the estimator's own gate refused
     node_rejected: int      # nav samples the node refused (its jump gate)
+    texts: list[str]        # the STATUSTEXTs the operator received
 
     @property
     def fresh(self) -> np.ndarray:
@@ -54,13 +55,15 @@ class WireRun:
         return [(float(self.t[i]), bool(on[i])) for i in idx]
 
 
-def _wire(name: str, duration_s: float, protocol: str = "mavlink") -> WireRun:
+def _wire(name: str, duration_s: float, protocol: str = "mavlink", **link_kw: Any) -> WireRun:
+    """A closed-loop run through the node (transport virtual) with the wire options link_kw (plan, nav_sources,
+    ref_bias), logging the node's alarms, mode and the estimator's fixes after every period."""
     if sim.wave_filter_unavailable() is not None:
         pytest.fail(sim.wave_filter_unavailable() or "")
     scn = load_scenario(name, {"duration_s": duration_s})
     # the sensors' latencies as node parameters (EST_LAG_*), as sim.run gives a wire link it makes itself
     link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs), node_params=sim.node_lag_params(scn),
-                          nav_protocol=protocol)
+                          nav_protocol=protocol, **link_kw)
     rows: list[tuple[float, int, int, int]] = []
     node = link.node
 
@@ -73,6 +76,7 @@ def _wire(name: str, duration_s: float, protocol: str = "mavlink") -> WireRun:
         period(r.t[-1] + link.dt_s)
         nav = node.node.ctrl.nav
         gate, rej = int(nav.n_rejected[0]), int(node.node.n_nav_rejected)
+        texts = [t for _, t in link.world.op.statustexts]
         if protocol == "nmea":  # every sentence the world wrote was a good one: the node's parsers took them all
             for p in node.nmea:
                 assert int(p.n_accepted) == int(p.n_sentences) > 0
@@ -80,7 +84,7 @@ def _wire(name: str, duration_s: float, protocol: str = "mavlink") -> WireRun:
         link.close()
     a = np.array(rows)
     return WireRun(r, a[1:, 0], a[1:, 1].astype(np.uint32), a[1:, 2].astype(int), a[1:, 3].astype(int),
-                   dict(r.counters), gate, rej)
+                   dict(r.counters), gate, rej, texts)
 
 
 #: the nav sensors' protocol: MAVLink (a GNSS/AHRS gateway) or NMEA 0183 (GGA and HDT, what ship sensors speak)
@@ -203,49 +207,20 @@ def test_a_node_built_measured_runs_the_estimator_set_by_parameters_as_the_confi
                   node_params=params_for(bad.ctrl_cfg, cfgmod.DEFAULT_CONFIG, "the node"))
 
 
-def _wire_plan(name: str, duration_s: float, **link_kw: Any) -> tuple[Any, Any, np.ndarray]:
-    """A closed-loop run through the node with wire options (plan, nav_sources, ref_bias); (result, link counters
-    and texts, per-period [t, alarms, mode, estimator fixes taken])."""
-    scn = load_scenario(name, {"duration_s": duration_s})
-    link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs), node_params=sim.node_lag_params(scn), **link_kw)
-    rows: list[tuple[float, int, int, int]] = []
-    node = link.node
-    def period(t: float) -> None:
-        rows.append((t - link.dt_s, node.alarms, node.mode, int(node.node.ctrl.nav.n_accepted[0])))
-
-    link.on_period = period
-    try:
-        r = sim.run(scn, link=link)
-        period(r.t[-1] + link.dt_s)
-        info = {"texts": [t for _, t in link.world.op.statustexts], "stale_ticks": int(node.node.n_nav_stale_ticks),
-                "node_rejected": int(node.node.n_nav_rejected)}
-    finally:
-        link.close()
-    return r, info, np.array(rows[1:])
-
-
-def _taken(log: np.ndarray, t0: float, t1: float) -> int:
-    return int(log[np.searchsorted(log[:, 0], t1), 3] - log[np.searchsorted(log[:, 0], t0), 3])
-
-
-def _fixes(r: Any, t0: float, t1: float) -> int:
-    fresh = (np.asarray(r.info["inputs"]["meas_flags"], dtype=np.uint32) & MEAS_POS) != 0
-    return int(np.count_nonzero(fresh & (r.t > t0) & (r.t <= t1)))
-
-
 def test_through_the_node_a_total_nav_loss_is_bridged_and_the_fixes_are_taken_again() -> None:
     """10 s without any nav message (GNSS and gyro: the gateway's link is down). The node's monitor judges the
     returning samples against the estimator's prediction: before, its reckoning (no fix, no heading) drifted out
     of its own gate, refused every returning fix and the node went to STANDBY 30 s later (the ship 13 m off)."""
     from holdfast_sil.transport.faults import WireFault, WirePlan
-    r, info, log = _wire_plan("seagoing-hs25-est", 260.0, plan=WirePlan([WireFault("nav_dropout", 210.0, 220.0)]))
-    assert np.all(log[:, 2] == MODE_AUTO) and info["stale_ticks"] == 0 and info["node_rejected"] == 0
-    assert _taken(log, 221.0, 260.0) >= _fixes(r, 221.0, 260.0) - 2        # all but the re-acquisition's
-    est = (log[:, 1].astype(np.uint32) & ALARM_EST_STALE) != 0
-    assert est[(log[:, 0] > 212.5) & (log[:, 0] < 220.0)].all() and not est[log[:, 0] > 225.0].any()
-    ref, _, _ = _wire_plan("seagoing-hs25-est", 260.0)
-    w = r.t >= 210.0
-    rad, rad_ref = _lf_radius(r)[w], _lf_radius(ref)[w]
+    w = _wire("seagoing-hs25-est", 260.0, plan=WirePlan([WireFault("nav_dropout", 210.0, 220.0)]))
+    _common(w)
+    assert w.node_rejected == 0
+    assert w.accepted(221.0, 260.0) >= w.fixes(221.0, 260.0) - 2        # all but the re-acquisition's
+    est = (w.alarms & ALARM_EST_STALE) != 0
+    assert est[(w.t > 212.5) & (w.t < 220.0)].all() and not est[w.t > 225.0].any()
+    r, ref = w.r, _wire("seagoing-hs25-est", 260.0).r
+    after = r.t >= 210.0
+    rad, rad_ref = _lf_radius(r)[after], _lf_radius(ref)[after]
     # the gap costs position (10 s on the model alone, no heading either): measured 3.46 m against 1.50 m without
     # it over 210-260 s; 13 m before, once the node had given up
     assert rad.max() <= rad_ref.max() + 2.5, (rad.max(), rad_ref.max())
@@ -262,27 +237,27 @@ def test_through_the_node_two_references_carry_each_other_and_a_total_loss_is_br
                      WireFault("nav_offset", 160.0, 180.0, dx_m=50.0, source=0),
                      WireFault("nav_dropout", 210.0, 220.0, source=0),
                      WireFault("nav_dropout", 210.0, 220.0, source=1)])
-    r, info, log = _wire_plan("seagoing-hs25-est", 260.0, plan=plan, nav_sources=2, ref_bias=RefBias())
-    assert np.all(log[:, 2] == MODE_AUTO) and info["stale_ticks"] == 0
-    t, alarms = log[:, 0], log[:, 1].astype(np.uint32)
+    w = _wire("seagoing-hs25-est", 260.0, plan=plan, nav_sources=2, ref_bias=RefBias())
+    _common(w)
+    t, alarms = w.t, w.alarms
     quiet = (t > 20.0) & (t < 100.0)
-    assert info["texts"].count("nav A out of use") == 3, info["texts"]     # A lost, A jumped, both lost
+    assert w.texts.count("nav A out of use") == 3, w.texts                 # A lost, A jumped, both lost
     assert not np.any(alarms[quiet] & (ALARM_EST_STALE | ALARM_NAV_JUMP))
-    assert _taken(log, 100.0, 130.0) == _fixes(r, 100.0, 130.0) == 30      # B alone
+    assert w.accepted(100.0, 130.0) == w.fixes(100.0, 130.0) == 30      # B alone
     assert not np.any(alarms[(t > 100.0) & (t < 130.0)] & ALARM_EST_STALE)
-    assert _taken(log, 160.0, 180.0) == _fixes(r, 160.0, 180.0) == 20      # B, while A's jump is refused
+    assert w.accepted(160.0, 180.0) == w.fixes(160.0, 180.0) == 20      # B, while A's jump is refused
     assert np.all(alarms[(t > 161.0) & (t < 180.0)] & ALARM_NAV_JUMP)
     assert not np.any(alarms[(t > 160.0) & (t < 180.0)] & ALARM_EST_STALE)
-    assert _taken(log, 210.0, 220.0) == 0 and _taken(log, 222.0, 260.0) >= _fixes(r, 222.0, 260.0) - 2
+    assert w.accepted(210.0, 220.0) == 0 and w.accepted(222.0, 260.0) >= w.fixes(222.0, 260.0) - 2
     est = (alarms & ALARM_EST_STALE) != 0
     assert est[(t > 212.5) & (t < 220.0)].all() and not est[t > 225.0].any()
     # the ship against the same two references without a fault (the sea alone takes it 3.1 m off at 180-220 s)
-    ref, _, _ = _wire_plan("seagoing-hs25-est", 260.0, nav_sources=2, ref_bias=RefBias())
+    r, ref = w.r, _wire("seagoing-hs25-est", 260.0, nav_sources=2, ref_bias=RefBias()).r
     rad, rad_ref = _lf_radius(r), _lf_radius(ref)
     # one reference out or jumped: as if nothing happened; both out for 10 s: measured 3.16 m against 1.58 m
     for t0, t1, margin in ((100.0, 135.0, 0.3), (160.0, 185.0, 0.3), (210.0, 260.0, 2.5)):
-        w = (r.t >= t0) & (r.t < t1)
-        assert rad[w].max() <= rad_ref[w].max() + margin, (t0, rad[w].max(), rad_ref[w].max())
+        win = (r.t >= t0) & (r.t < t1)
+        assert rad[win].max() <= rad_ref[win].max() + margin, (t0, rad[win].max(), rad_ref[win].max())
 
 
 def test_through_the_node_a_frozen_reference_is_caught_by_the_other() -> None:
@@ -292,15 +267,16 @@ def test_through_the_node_a_frozen_reference_is_caught_by_the_other() -> None:
     from holdfast_sil.transport.faults import WireFault, WirePlan
     from holdfast_sil.transport.world import RefBias
     plan = WirePlan([WireFault("gnss_freeze", 150.0, 200.0, source=0)])
-    r, info, log = _wire_plan("seagoing-hs25-est", 230.0, plan=plan, nav_sources=2, ref_bias=RefBias())
-    ref, _, _ = _wire_plan("seagoing-hs25-est", 230.0, nav_sources=2, ref_bias=RefBias())
-    t, alarms = log[:, 0], log[:, 1].astype(np.uint32)
+    w = _wire("seagoing-hs25-est", 230.0, plan=plan, nav_sources=2, ref_bias=RefBias())
+    ref = _wire("seagoing-hs25-est", 230.0, nav_sources=2, ref_bias=RefBias()).r
+    _common(w)
+    t, alarms = w.t, w.alarms
     frozen = (alarms & (1 << 11)) != 0                                   # DP_NODE_ALARM_NAV_FROZEN
     t_on = float(t[frozen].min())
     assert 150.0 < t_on <= 154.0, t_on                                  # measured 152.3 s
     assert frozen[(t > t_on) & (t < 200.0)].all() and not frozen[t > 201.0].any()
-    assert "nav A frozen" in info["texts"] and "nav A out of use" in info["texts"]
-    assert np.all(log[:, 2] == MODE_AUTO) and not np.any(alarms[t > 20.0] & ALARM_EST_STALE)
-    assert _taken(log, 150.0, 200.0) == _fixes(r, 150.0, 200.0) == 50  # B's, every one
-    w = (r.t >= 150.0) & (r.t < 210.0)
-    assert _lf_radius(r)[w].max() <= _lf_radius(ref)[w].max() + 0.3
+    assert "nav A frozen" in w.texts and "nav A out of use" in w.texts
+    assert not np.any(alarms[t > 20.0] & ALARM_EST_STALE)
+    assert w.accepted(150.0, 200.0) == w.fixes(150.0, 200.0) == 50  # B's, every one
+    win = (w.r.t >= 150.0) & (w.r.t < 210.0)
+    assert _lf_radius(w.r)[win].max() <= _lf_radius(ref)[win].max() + 0.3
