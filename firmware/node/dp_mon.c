@@ -251,25 +251,32 @@ static dp_real_t age_s(uint64_t t_us, uint64_t t0_us)
 
 /** Frozen test of one source: returns 1 when the sample is part of a declared frozen run. Identical samples
  *  start a run at the previous accepted sample's time; the run counts only while thrust acts. It is declared
- *  after freeze_s if cond holds, after long_s regardless. */
+ *  after freeze_s if cond holds, or if live and the sample has repeated DP_MON_LIVE_REPEATS times in a row, and
+ *  after long_s regardless. */
 static int frozen_test(dp_mon_t *self, dp_mon_src_t *s, const int32_t *raw, unsigned n, uint64_t t_us,
-                       uint64_t t_prev_us, int cond, dp_real_t long_s)
+                       uint64_t t_prev_us, int cond, int live, dp_real_t long_s)
 {
     if (s->have && memcmp(s->raw, raw, n * sizeof(raw[0])) == 0) {
+        if (s->n_same < UINT8_MAX) {
+            s->n_same++;
+        }
         if (!self->thrust_acts) {
             s->t_same_us = t_us; /* the run only counts while thrust acts: restart it */
+            s->n_same = 0u;
         } else if (s->t_same_us == 0u) {
             s->t_same_us = (t_prev_us == 0u) ? 1u : t_prev_us;
         }
         if (!s->frozen && self->thrust_acts) {
             const dp_real_t run_s = age_s(t_us, s->t_same_us);
-            if ((run_s >= self->cfg.freeze_s && cond) || run_s >= long_s) {
+            if ((run_s >= self->cfg.freeze_s && (cond || (live && s->n_same >= DP_MON_LIVE_REPEATS))) ||
+                run_s >= long_s) {
                 s->frozen = 1u;
                 s->n_freeze_events++;
             }
         }
     } else {
         s->t_same_us = 0u;
+        s->n_same = 0u;
         s->frozen = 0u;
     }
     memcpy(s->raw, raw, n * sizeof(raw[0]));
@@ -387,8 +394,13 @@ dp_mon_nav_verdict_t dp_mon_nav_pos(dp_mon_t *self, dp_real_t x_m, dp_real_t y_m
     s = &self->pos;
     same = s->have && memcmp(s->raw, raw, 4u * sizeof(raw[0])) == 0;
     if (!self->cfg.nav_enable || !s->have || !self->nav_active) {
+        if (self->cfg.nav_enable && s->frozen && same) {
+            /* not judging, but a declared frozen run goes on: its samples stay refused until one differs */
+            return reject(s, DP_MON_NAV_FROZEN);
+        }
         /* not judging: follow the stream */
         s->t_same_us = 0u;
+        s->n_same = 0u;
         s->frozen = 0u;
         memcpy(s->raw, raw, 4u * sizeof(raw[0]));
         return pos_accept(self, x_m, y_m, vn_m_s, ve_m_s, t_us);
@@ -397,7 +409,7 @@ dp_mon_nav_verdict_t dp_mon_nav_pos(dp_mon_t *self, dp_real_t x_m, dp_real_t y_m
     dy = y_m - self->eta_dr[1];
     if (frozen_test(self, s, raw, 4u, t_us, s->t_acc_us,
                     self->att.frozen || DP_SQRT(dx * dx + dy * dy) > self->cfg.freeze_dx_m || self->peer_live,
-                    self->cfg.freeze_long_s)) {
+                    self->live_sensors, self->cfg.freeze_long_s)) {
         return reject(s, DP_MON_NAV_FROZEN);
     }
     a = age_s(t_us, s->t_acc_us);
@@ -433,13 +445,17 @@ dp_mon_nav_verdict_t dp_mon_nav_att(dp_mon_t *self, dp_real_t yaw_rad, dp_real_t
     s = &self->att;
     same = s->have && memcmp(s->raw, raw, 2u * sizeof(raw[0])) == 0;
     if (!self->cfg.nav_enable || !s->have || !self->nav_active) {
+        if (self->cfg.nav_enable && s->frozen && same) {
+            return reject(s, DP_MON_NAV_FROZEN); /* a declared frozen run goes on (as dp_mon_nav_pos) */
+        }
         /* not judging: follow the stream */
         s->t_same_us = 0u;
+        s->n_same = 0u;
         s->frozen = 0u;
         memcpy(s->raw, raw, 2u * sizeof(raw[0]));
         return att_accept(self, yaw_rad, r_rad_s, t_us);
     }
-    if (frozen_test(self, s, raw, 2u, t_us, s->t_acc_us, 1, self->cfg.freeze_s)) {
+    if (frozen_test(self, s, raw, 2u, t_us, s->t_acc_us, 1, 0, self->cfg.freeze_s)) {
         return reject(s, DP_MON_NAV_FROZEN);
     }
     a = age_s(t_us, s->t_acc_us);

@@ -29,9 +29,10 @@
  *     heading likewise with yaw_gate + yaw_gate_rate a;
  *   frozen: every field of the sample (lat, lon, vn, ve / yaw, yaw rate) identical while thrust acts (sum |f_fb| of
  *     the available thrusters >= freeze_f_N): attitude after freeze_s; position after freeze_s when the attitude is
- *     frozen too, the reckoning has left the repeated fix by freeze_dx_m or another nav source moved (peer_live),
- *     else after freeze_long_s; a frozen
- *     source's samples are rejected until one differs;
+ *     frozen too, the reckoning has left the repeated fix by freeze_dx_m, another nav source moved (peer_live) or
+ *     the source is a real sensor (live_sensors) and has repeated DP_MON_LIVE_REPEATS times, else after
+ *     freeze_long_s; a frozen source's samples are rejected until one differs, judged or not (in STANDBY too:
+ *     an engage never takes a frozen fix);
  *   dead reckoning stands in for rejected samples for up to dr_max_s; after that the node lets nav go stale
  *     (hold thrust) and time out (STANDBY), and the monitor re-anchors on the next well-formed sample.
  */
@@ -40,6 +41,13 @@
 
 #include "dp_types.h"
 #include "dp_model.h"
+
+/**
+ * Repeats that make a run of identical positions from a real sensor (dp_mon_t.live_sensors) frozen once it has
+ * also lasted freeze_s: three identical fixes. A live receiver at sea (0.2 m of noise, the hull's wave motion)
+ * repeats its fix to the 1e-7 deg of GLOBAL_POSITION_INT about once in 10^4 fixes; twice in a row, once in 10^8.
+ */
+#define DP_MON_LIVE_REPEATS 2u
 
 /** Monitor configuration (node parameters MON_*; dp_mon_default_cfg gives the documented defaults). */
 typedef struct {
@@ -131,6 +139,7 @@ typedef struct {
     uint8_t rejecting;         /**< 1: the last sample was rejected (jump or frozen) */
     uint64_t t_acc_us;         /**< time of the last accepted sample */
     uint64_t t_same_us;        /**< start of the current run of identical samples (0: none) */
+    uint8_t n_same;            /**< samples of the current run identical to the one before it (saturating) */
     int32_t raw[4];            /**< last sample's fields (position: lat, lon, vn cm/s, ve cm/s; attitude: the bit
                                     images of yaw and yaw rate as float) */
     uint32_t n_jump;           /**< samples rejected by the gate */
@@ -158,6 +167,12 @@ typedef struct {
                                     previous one since this source's last distinct accepted position; a run of
                                     identical positions is then frozen after freeze_s (the cross-check of two
                                     references). 0 with one source (the default) */
+    uint8_t live_sensors;      /**< set by the caller: 1 when the samples come from real sensors, whose noise and
+                                    the hull's first-order wave motion never repeat a fix (the node: while its
+                                    controller runs the wave-filtering estimator, WAVE_FILTER); a run of identical
+                                    positions is then frozen after DP_MON_LIVE_REPEATS repeats and freeze_s. 0
+                                    (the default): a noise-free source
+                                    may repeat at rest, and freeze_long_s decides when nothing else does */
     int initialised;
 } dp_mon_t;
 

@@ -118,7 +118,8 @@ typedef enum {
 typedef enum {
     DP_NODE_ENGAGE_OK = 0,          /**< every check passed */
     DP_NODE_ENGAGE_NO_DATUM = 1,    /**< no datum yet (no valid fix, none configured) */
-    DP_NODE_ENGAGE_NO_NAV = 2,      /**< position or heading missing or older than nav_stale_us */
+    DP_NODE_ENGAGE_NO_NAV = 2,      /**< position or heading missing or older than nav_stale_us (WAVE_FILTER: the
+                                         estimator's stale ages), or the one nav source declared frozen */
     DP_NODE_ENGAGE_NO_THRUSTER = 3, /**< no thruster available to the allocator */
     DP_NODE_ENGAGE_CTRL = 4         /**< the controller refused to be seeded (dp_ctrl_reset) */
 } dp_node_engage_t;

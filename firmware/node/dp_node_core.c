@@ -248,6 +248,7 @@ static dp_status_t mon_nav_pos(dp_node_t *self, dp_real_t x, dp_real_t y, dp_rea
     raw[2] = (int32_t)DP_FLOOR(vn * DP_R(100.0) + DP_R(0.5)); /* the cm/s of GLOBAL_POSITION_INT */
     raw[3] = (int32_t)DP_FLOOR(ve * DP_R(100.0) + DP_R(0.5));
     dp_mon_nav_set_active(&self->mon, self->mode == DP_NODE_MODE_AUTO); /* samples are judged in AUTO only */
+    self->mon.live_sensors = (uint8_t)dp_node_est_mode(self);           /* real sensors never repeat a fix */
     v = dp_mon_nav_pos(&self->mon, x, y, vn, ve, raw, t_us);
     mon_nav_alarms(self);
     if (v != DP_MON_NAV_ACCEPT) {
@@ -698,6 +699,9 @@ dp_node_engage_t dp_node_engage_check(const dp_node_t *self, uint64_t t_us)
     }
     if (!(dp_node_est_mode(self) ? est_fresh(self, t_us) : dp_node_nav_fresh(self, t_us))) {
         return DP_NODE_ENGAGE_NO_NAV;
+    }
+    if (dp_node_navsel_count(self) <= 1u && (self->mon.pos.frozen || self->mon.att.frozen)) {
+        return DP_NODE_ENGAGE_NO_NAV; /* the one source is frozen: its dead reckoning is no fix to engage on */
     }
     if (self->avail_mask == 0u) {
         return DP_NODE_ENGAGE_NO_THRUSTER;

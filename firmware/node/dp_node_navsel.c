@@ -466,6 +466,7 @@ dp_status_t dp_node_navsel_pos(dp_node_t *self, unsigned k, dp_real_t x, dp_real
     raw[2] = (int32_t)DP_FLOOR(vn * DP_R(100.0) + DP_R(0.5));
     raw[3] = (int32_t)DP_FLOOR(ve * DP_R(100.0) + DP_R(0.5));
     m->peer_live = peer_live(self, k);
+    m->live_sensors = (uint8_t)dp_node_est_mode(self);
     dp_mon_nav_set_active(m, self->mode == DP_NODE_MODE_AUTO);
     v = dp_mon_nav_pos(m, x, y, vn, ve, raw, t_us);
     if (v != DP_MON_NAV_ACCEPT) {

@@ -405,6 +405,81 @@ static void test_nav_frozen(void **state)
     assert_true(k >= 199 && k <= 202);
 }
 
+/*
+ * Real sensors (live_sensors, the node in WAVE_FILTER): a 1 Hz fix repeated twice (three identical fixes) is
+ * frozen while the attitude lives, where a noise-free source needs freeze_long_s; one repeat is not (a live
+ * receiver repeats a fix about once in 10^4). A declared frozen run stays refused while nothing is judged
+ * (STANDBY), until a sample differs.
+ */
+static void test_nav_frozen_live_sensors(void **state)
+{
+    (void)state;
+    dp_mon_t *m = mon_fresh();
+    dp_mon_thr_in_t in = thr_in(20e3, 0.0, 20e3, 0.0, 1);
+    int32_t raw[4];
+    int32_t ra[2] = {0, 0};
+    uint64_t t = 1000000u;
+    int k;
+    int fix = 0;
+    int frozen_at = -1;
+    dp_mon_nav_set_active(m, 1);
+    m->live_sensors = 1u;
+    raw_pos(raw, 10, 10);
+    assert_int_equal(dp_mon_nav_pos(m, 0, 0, 0, 0, raw, t), DP_MON_NAV_ACCEPT);
+    /* one repeat among live fixes is no freeze: fixes 1 and 2 equal, then live again */
+    for (k = 1; k <= 100; ++k, t += DT_US) {
+        (void)dp_mon_thr_step(m, &in, 1u, NULL);
+        ra[0] = k;
+        assert_int_equal(dp_mon_nav_att(m, (dp_real_t)(1e-5 * k), 0, ra, t), DP_MON_NAV_ACCEPT);
+        if (k % 10 == 0) { /* 1 Hz */
+            ++fix;
+            raw_pos(raw, 10 + ((fix == 2) ? 1 : fix), 10);
+            assert_int_equal(dp_mon_nav_pos(m, (dp_real_t)(0.01 * fix), 0, 0, 0, raw, t), DP_MON_NAV_ACCEPT);
+        }
+    }
+    assert_int_equal(m->pos.n_freeze_events, 0u);
+    /* then the receiver freezes: the fix of second 10 again and again */
+    for (k = 1; k <= 100; ++k, t += DT_US) {
+        (void)dp_mon_thr_step(m, &in, 1u, NULL);
+        ra[0] = 1000 + k;
+        (void)dp_mon_nav_att(m, (dp_real_t)(1e-3 + 1e-5 * k), 0, ra, t);
+        if (k % 10 == 0) {
+            const dp_mon_nav_verdict_t v = dp_mon_nav_pos(m, (dp_real_t)0.1, 0, 0, 0, raw, t);
+            if (frozen_at < 0 && v == DP_MON_NAV_FROZEN) {
+                frozen_at = k / 10;
+            }
+            if (frozen_at < 0) {
+                assert_int_equal(v, DP_MON_NAV_ACCEPT);
+            }
+        }
+    }
+    assert_int_equal(frozen_at, 2); /* the second repeat */
+    assert_int_equal(m->pos.frozen, 1);
+    assert_int_equal(m->pos.n_freeze_events, 1u);
+    /* STANDBY: the frozen run goes on and stays refused; a differing fix is taken and ends it */
+    dp_mon_nav_set_active(m, 0);
+    t += DT_US;
+    assert_int_equal(dp_mon_nav_pos(m, (dp_real_t)0.1, 0, 0, 0, raw, t), DP_MON_NAV_FROZEN);
+    assert_int_equal(m->pos.frozen, 1);
+    raw_pos(raw, 500, 10);
+    t += DT_US;
+    assert_int_equal(dp_mon_nav_pos(m, (dp_real_t)5.0, 0, 0, 0, raw, t), DP_MON_NAV_ACCEPT);
+    assert_int_equal(m->pos.frozen, 0);
+    /* the same frozen receiver from a noise-free source (live_sensors 0): only at freeze_long_s (20 s) */
+    dp_mon_nav_set_active(m, 1);
+    m->live_sensors = 0u;
+    frozen_at = -1;
+    for (k = 1; k <= 300; ++k, t += DT_US) {
+        (void)dp_mon_thr_step(m, &in, 1u, NULL);
+        ra[0] = 5000 + k;
+        (void)dp_mon_nav_att(m, (dp_real_t)(2e-3 + 1e-5 * k), 0, ra, t);
+        if (k % 10 == 0 && dp_mon_nav_pos(m, (dp_real_t)5.0, 0, 0, 0, raw, t) == DP_MON_NAV_FROZEN && frozen_at < 0) {
+            frozen_at = k / 10;
+        }
+    }
+    assert_int_equal(frozen_at, 21); /* the first repeat 0.9 s after the distinct fix: 20.9 s >= freeze_long_s */
+}
+
 /* ---- black box: the node ---- */
 
 static dp_node_t *node_fresh(void)
@@ -629,6 +704,7 @@ int main(void)
         cmocka_unit_test(test_implausible_and_untracked),
         cmocka_unit_test(test_nav_gate_and_reckoning),
         cmocka_unit_test(test_nav_frozen),
+        cmocka_unit_test(test_nav_frozen_live_sensors),
         cmocka_unit_test(test_node_silent_failure_excluded),
         cmocka_unit_test(test_node_implausible_feedback_one_thruster),
         cmocka_unit_test(test_node_gnss_jump),

@@ -21,8 +21,8 @@ from holdfast_sil.scenario import load_scenario
 
 MEAS_POS = 1 << 0                                                  # dp_ctrl.h meas_flags
 ALARM_NAV_STALE, ALARM_NAV_TIMEOUT = 1 << 0, 1 << 1                # dp_node.h
-ALARM_NAV_JUMP, ALARM_NAV_DR, ALARM_EST_STALE = 1 << 10, 1 << 12, 1 << 14
-MODE_AUTO = 1
+ALARM_NAV_JUMP, ALARM_NAV_FROZEN, ALARM_NAV_DR, ALARM_EST_STALE = 1 << 10, 1 << 11, 1 << 12, 1 << 14
+MODE_STANDBY, MODE_AUTO = 0, 1
 
 
 @dataclass
@@ -115,7 +115,8 @@ def test_through_the_node_each_sample_reaches_the_estimator_once_and_the_ship_ho
         protocol: str) -> None:
     w = _wire("seagoing-hs25-est", 250.0, protocol)
     _common(w)
-    assert not np.any(w.alarms & (ALARM_EST_STALE | ALARM_NAV_JUMP))
+    # real sensors never repeat a fix: no frozen run declared (the node judges repeats as frozen in WAVE_FILTER)
+    assert not np.any(w.alarms & (ALARM_EST_STALE | ALARM_NAV_JUMP | ALARM_NAV_FROZEN))
     # one GLOBAL_POSITION_INT per fix: the estimator takes every fix once, not the 10 Hz tick's copy of it
     n_fix = w.fixes(100.0, 200.0)
     assert n_fix == 100
@@ -134,6 +135,7 @@ def test_through_the_node_each_sample_reaches_the_estimator_once_and_the_ship_ho
 def test_through_the_node_a_gnss_dropout_is_bridged_with_the_alarm_and_no_jump(protocol: str) -> None:
     w = _wire("seagoing-hs25-dropout-est", 260.0, protocol)      # dropout 200-210 s
     _common(w)
+    assert not np.any(w.alarms & ALARM_NAV_FROZEN)
     r = w.r
     stale_s = float(r.scenario.ctrl_cfg["nav"]["stale_pos_s"])
     lag_s = sim.node_lag_params(r.scenario)["EST_LAG_POS_MS"] / 1e3   # the fix's age when it reached the node
@@ -160,6 +162,7 @@ def test_through_the_node_a_gnss_dropout_is_bridged_with_the_alarm_and_no_jump(p
 def test_through_the_node_a_50m_gnss_jump_is_refused_and_the_ship_stays(protocol: str) -> None:
     w = _wire("seagoing-hs25-jump-est", 300.0, protocol)         # 50 m north, 250-260 s
     _common(w)
+    assert not np.any(w.alarms & ALARM_NAV_FROZEN)
     r = w.r
     jumped = w.fixes(250.0 - 1e-6, 260.0 - 1e-6)
     assert jumped == 10
@@ -271,7 +274,7 @@ def test_through_the_node_a_frozen_reference_is_caught_by_the_other() -> None:
     ref = _wire("seagoing-hs25-est", 230.0, nav_sources=2, ref_bias=RefBias()).r
     _common(w)
     t, alarms = w.t, w.alarms
-    frozen = (alarms & (1 << 11)) != 0                                   # DP_NODE_ALARM_NAV_FROZEN
+    frozen = (alarms & ALARM_NAV_FROZEN) != 0
     t_on = float(t[frozen].min())
     assert 150.0 < t_on <= 154.0, t_on                                  # measured 152.3 s
     assert frozen[(t > t_on) & (t < 200.0)].all() and not frozen[t > 201.0].any()
@@ -280,3 +283,32 @@ def test_through_the_node_a_frozen_reference_is_caught_by_the_other() -> None:
     assert w.accepted(150.0, 200.0) == w.fixes(150.0, 200.0) == 50  # B's, every one
     win = (w.r.t >= 150.0) & (w.r.t < 210.0)
     assert _lf_radius(w.r)[win].max() <= _lf_radius(ref)[win].max() + 0.3
+
+
+def test_through_the_node_a_single_frozen_reference_is_declared_at_once_and_never_engaged_on() -> None:
+    """DP1 at sea: the one GNSS freezes for 50 s (its last fix repeated with fresh time stamps, the gyro live). Real
+    sensors never repeat a fix, so in WAVE_FILTER the node declares the run frozen at its second repeat (it waited
+    for MON_FREEZE_LONG, 20 s, while the estimator took the frozen fix as the truth and learnt a false load: 21.7 m
+    off when the chain went to STANDBY, 32 m at most). The estimator then predicts on an unspoilt model
+    (EST_STALE), the hold / STANDBY chain runs, and the operator's re-engage is refused while the fix stays frozen
+    (before, STANDBY followed the stream and took the frozen fix again)."""
+    from holdfast_sil.transport.faults import WireFault, WirePlan
+    w = _wire("seagoing-hs25-est", 240.0, plan=WirePlan([WireFault("gnss_freeze", 150.0, 200.0)]))
+    t, alarms, mode = w.t, w.alarms, w.mode
+    frozen = (alarms & ALARM_NAV_FROZEN) != 0
+    t_frozen = float(t[frozen].min())
+    assert 150.0 < t_frozen <= 152.5, t_frozen                                 # measured 151.2 s
+    assert frozen[(t > t_frozen) & (t < 200.0)].all() and not frozen[t > 201.5].any()
+    assert w.accepted(150.0, 200.0) <= 1                                        # the first repeat at most
+    est = (alarms & ALARM_EST_STALE) != 0
+    assert est[(t > t_frozen + 1.5) & (t < 200.0)].all()
+    # AUTO on the model through EST_MAX_MS (30 s), then STANDBY; no engage on the frozen fix; AUTO once it lives
+    t_standby = float(t[(mode == MODE_STANDBY) & (t > 150.0)].min())
+    assert 180.0 < t_standby < 185.0, t_standby                                # measured 182.3 s
+    assert np.all(mode[(t >= t_standby) & (t < 200.0)] == MODE_STANDBY)
+    assert np.all(mode[t > 202.0] == MODE_AUTO)
+    assert w.counters["op_reengage"] == 1
+    rad = _lf_radius(w.r)
+    # measured 7.6 m when the chain gave up (21.7 m before); STANDBY then drifts with the 2 kn current
+    assert rad[(w.r.t >= 150.0) & (w.r.t <= t_standby)].max() < 10.0, rad[(w.r.t <= t_standby)].max()
+    assert rad[w.r.t >= 150.0].max() < 30.0
