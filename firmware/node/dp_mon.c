@@ -249,7 +249,7 @@ static dp_real_t age_s(uint64_t t_us, uint64_t t0_us)
     return (t_us > t0_us) ? (dp_real_t)(t_us - t0_us) * DP_R(1e-6) : DP_R(0.0);
 }
 
-/** Frozen test of one source: returns 1 when the sample is part of a declared frozen run. Identical samples
+/** Frozen test of one source (MON-7): returns 1 when the sample is part of a declared frozen run. Identical samples
  *  start a run at the previous accepted sample's time; the run counts only while thrust acts. It is declared
  *  after freeze_s if cond holds, or if live and the sample has repeated DP_MON_LIVE_REPEATS times in a row, and
  *  after long_s regardless. */

@@ -7,7 +7,7 @@
  * dp_mon_init, constant cost per call (loops bounded by DP_N_THR_MAX). The node (dp_node.c) feeds it once per tick
  * and applies its verdicts: a latched thruster fault clears that thruster's bit of avail_mask, a rejected or frozen
  * fix is replaced by the dead-reckoned state. docs/node.md "Monitors and single failures" states every rule, every
- * threshold and the detection times; docs/equations.md lists the equations (MON-1 .. MON-6).
+ * threshold and the detection times; docs/equations.md lists the equations (MON-1 .. MON-7).
  *
  * Thruster tracking (per thruster i, every period dt, only while the thruster is otherwise available):
  *   drive model (MON-1), the first-order lag with rate limits the SIL's drives and a real propeller speed loop have:
