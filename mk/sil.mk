@@ -8,6 +8,8 @@
 #                   NAV_BOUND_SCN, NAV_BOUND_ARGS, e.g. NAV_BOUND_ARGS='--set sensors.gnss.bias_sigma_m=0')
 #   make nav-gain-trial  the bound's Kalman gains written into the core's estimator, over 50 seas beside the
 #                   configured ones (tools/nav_gain_trial.py; NAV_TRIAL_SCN, NAV_TRIAL_ARGS, e.g. '--T-a 20')
+#   make nav-dropout  what a 10 s GNSS dropout itself costs the vessel, over 100 seas (tools/nav_dropout.py;
+#                   NAV_DROPOUT_ARGS, e.g. '--set config.nav.reacq_n=1')
 
 SIL_RUN := PYTHONPATH=$(abspath sil)$${PYTHONPATH:+:$$PYTHONPATH} $(PY) -m holdfast_sil
 SIL_JOBS ?= $(JOBS)
@@ -45,3 +47,10 @@ NAV_TRIAL_ARGS ?=
 .PHONY: nav-gain-trial
 nav-gain-trial: $(PY_EXT)
 	$(PY) tools/nav_gain_trial.py $(NAV_TRIAL_SCN) $(NAV_TRIAL_ARGS) --jobs $(JOBS)
+
+# A GNSS dropout's own cost (docs/nav.md "A GNSS dropout's own cost"): each sea run with and without the dropout,
+# the largest distance between the two ships; 400 runs, about 65 s.
+NAV_DROPOUT_ARGS ?=
+.PHONY: nav-dropout
+nav-dropout: $(PY_EXT)
+	$(PY) tools/nav_dropout.py $(NAV_DROPOUT_ARGS) --jobs $(JOBS)
