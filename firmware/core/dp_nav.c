@@ -519,6 +519,7 @@ NAV_NOINLINE static void init_kind(dp_nav_t *self, int k, const dp_nav_meas_t *m
     self->n[k] = 0u;
     self->lag_s[k] = lag[k];
     self->run[k] = 0u;
+    self->gate_hold[k] = DP_R(0.0);
     self->status_bits = (uint8_t)(self->status_bits | ST_INIT(k) | ST_LOCK(k));
     dp_count(&self->n_accepted[k]);
 }
@@ -597,6 +598,11 @@ int dp_nav_pos_initialised(const dp_nav_t *self)
     return (self->status_bits & ST_INIT(DP_NAV_POS)) != 0u;
 }
 
+dp_real_t dp_nav_gate(const dp_nav_t *self, int k)
+{
+    return self->gate0[k] + self->gate_rate[k] * age_of(self, k) + self->gate_hold[k];
+}
+
 void dp_nav_peek(const dp_nav_t *self, dp_nav_out_t *out)
 {
     int i;
@@ -611,15 +617,30 @@ void dp_nav_peek(const dp_nav_t *self, dp_nav_out_t *out)
 }
 
 /*
+ * Catch-up gate (D-NAV-13): after the sample that completes a re-acquisition (open = 1), or any accepted sample
+ * while the hold is open, hold = |y~| if that exceeds the age-0 gate, else 0 (closed: the estimate is back).
+ */
+static void gate_catch_up(dp_nav_t *self, int k, dp_real_t innov2, int open)
+{
+    const dp_real_t g0 = self->gate0[k];
+    if ((open || (self->gate_hold[k] > DP_R(0.0))) && (innov2 > g0 * g0)) {
+        self->gate_hold[k] = DP_SQRT(innov2);
+    } else {
+        self->gate_hold[k] = DP_R(0.0);
+    }
+}
+
+/*
  * Gate and re-acquisition of one sample of kind k (step 2 of dp_nav.h). innov2 is |y~|^2 (position) or y~^2
  * (heading). Returns 0 (not used), 1 (used) or 2 (used: the sample that completes a re-acquisition; its
- * injection step is one period, not the gap, so that the recovery never jumps). Updates lock/run and counters.
+ * injection step is one period, not the gap, so that the recovery never jumps). Updates lock/run, the catch-up
+ * gate and counters.
  */
 NAV_NOINLINE static int gate_sample(dp_nav_t *self, int k, dp_real_t innov2, uint32_t *flags)
 {
     const dp_real_t age = age_of(self, k);
-    /* g = gate0 + rate age;  accept iff |y~|^2 <= g^2 */
-    const dp_real_t g = self->gate0[k] + self->gate_rate[k] * age;
+    /* g = gate0 + rate age + hold;  accept iff |y~|^2 <= g^2 (hold: the catch-up gate, 0 but after a gap) */
+    const dp_real_t g = self->gate0[k] + self->gate_rate[k] * age + self->gate_hold[k];
     if (!(innov2 <= g * g)) {
         dp_count(&self->n_rejected[k]);
         *flags |= DP_NAV_FLAG_OUTLIER;
@@ -641,9 +662,11 @@ NAV_NOINLINE static int gate_sample(dp_nav_t *self, int k, dp_real_t innov2, uin
         self->run[k] = 0u;
         self->status_bits = (uint8_t)(self->status_bits | ST_LOCK(k));
         dp_count(&self->n_accepted[k]);
+        gate_catch_up(self, k, innov2, 1);
         return 2;
     }
     dp_count(&self->n_accepted[k]);
+    gate_catch_up(self, k, innov2, 0);
     return 1;
 }
 

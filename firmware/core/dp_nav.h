@@ -46,14 +46,17 @@
  *      must re-acquire: after a rejection, or when the kind is stale, reacq_n consecutive in-gate samples are
  *      needed before samples are used again (DP_NAV_FLAG_REACQ meanwhile), so a lone good-looking sample amid
  *      garbage is never followed; the sample that completes a re-acquisition is injected with h = dt (not the
- *      length of the gap), so a recovery never jumps;
+ *      length of the gap), so a recovery never jumps; a re-acquisition whose innovation exceeds the age-0 gate
+ *      (the estimate drifted in the gap) widens the gate by that innovation, |y~| of each accepted sample, until
+ *      one falls inside gate_pos_m / gate_hdg_rad again (the catch-up gate, D-NAV-13): the estimate is brought
+ *      to the returned reference, not locked out of it when the gate shrinks back to its age-0 size;
  *   3. correction with the accepted samples (the first sample of a kind initialises that kind instead);
  *   4. output (the corrected LF estimates the law uses at k);
  *   5. prediction to k+1 with tau_T (the force acting over the coming period), once position and heading are
  *      both initialised; a non-finite result is refused (state held, counted, DP_NAV_FLAG_UPD_REJECTED).
  *
  * Cost per dp_nav_step: 2 sin + 2 cos (rotation before and after the correction), 3 dp_wrap_pi (1 floor each),
- * no sqrt (the gate compares squares), 3 3x3 mat-vec and about 100 further multiply-adds; no loop longer than
+ * no sqrt (the gate compares squares; one while a catch-up gate is open), 3 3x3 mat-vec and about 100 further multiply-adds; no loop longer than
  * DP_DOF (measured: about 1,300 host instructions per call, docs/nav.md). dp_nav_check/init (cold): 6 pow (for
  * exp), 6 sin, 6 cos, 6 sqrt and at most 3 DP_NAV_CHECK_N Jury tests (about 60 flops each); per DOF with explicit
  * gains instead DP_NAV_CHECK_N x (DP_NAV_CHECK_SQ + 2) 5x5 matrix products (about 2,800 multiply-adds per n).
@@ -178,6 +181,8 @@ typedef struct {
     uint32_t n[2];              /**< periods since the last accepted sample (saturating) */
     dp_real_t lag_s[2];         /**< latency of the last accepted sample */
     uint16_t run[2];            /**< consecutive in-gate samples while re-acquiring */
+    dp_real_t gate_hold[2];     /**< catch-up gate (step 2): |y~| of the last accepted sample while a re-acquisition
+                                     beyond the age-0 gate is being caught up, else 0; m (position), rad (heading) */
     uint8_t status_bits;        /**< internal: bit k kind k initialised, bit 2 + k kind k locked (not re-acquiring) */
     uint8_t mode;               /**< dp_nav_mode_t of the configuration */
     uint8_t explicit_bits;      /**< explicit_gains of the configuration: those DOFs inject with h = dt */
@@ -246,5 +251,11 @@ void dp_nav_peek(const dp_nav_t *self, dp_nav_out_t *out);
 /** 1 when the position has been initialised (eta_hat[0..1] is an estimate, even while the heading is not), else
  *  0. Pure. (The controller checks a setpoint against it on a step without a fresh position.) */
 int dp_nav_pos_initialised(const dp_nav_t *self);
+
+/** The innovation gate a sample of kind k (DP_NAV_POS: m, DP_NAV_HDG: rad) taken at the next step meets: gate0 +
+ *  rate x its age then (lag 0) + the catch-up gate (step 2). Pure. (The node keeps its own monitor's gate no
+ *  tighter than this while the monitor is anchored on the estimate, so that it never refuses what the estimator
+ *  would take back.) */
+dp_real_t dp_nav_gate(const dp_nav_t *self, int k);
 
 #endif /* DP_NAV_H */

@@ -386,6 +386,7 @@ dp_mon_nav_verdict_t dp_mon_nav_pos(dp_mon_t *self, dp_real_t x_m, dp_real_t y_m
     dp_real_t a;
     dp_real_t dx;
     dp_real_t dy;
+    dp_real_t g;
     dp_vec3_t v_ned;
     int same;
     if (self == NULL || raw == NULL || !self->initialised) {
@@ -417,9 +418,11 @@ dp_mon_nav_verdict_t dp_mon_nav_pos(dp_mon_t *self, dp_real_t x_m, dp_real_t y_m
         /* dead reckoning expired: re-anchor on the stream (the node has gone to STANDBY) */
         return pos_accept(self, x_m, y_m, vn_m_s, ve_m_s, t_us);
     }
-    /* MON-6: |p - p_dr| > pos_gate + pos_gate_rate a, or |v - J(psi_dr) nu_dr| > vel_gate + accel_max a */
+    /* MON-6: |p - p_dr| > max(pos_gate + pos_gate_rate a, floor), or |v - J(psi_dr) nu_dr| > vel_gate + accel_max a */
     dp_rot_mul(v_ned, self->eta_dr[2], self->nu_dr);
-    if (DP_SQRT(dx * dx + dy * dy) > self->cfg.pos_gate_m + self->cfg.pos_gate_rate_m_s * a ||
+    g = self->cfg.pos_gate_m + self->cfg.pos_gate_rate_m_s * a;
+    g = (self->pos_gate_floor_m > g) ? self->pos_gate_floor_m : g;
+    if (DP_SQRT(dx * dx + dy * dy) > g ||
         DP_SQRT((vn_m_s - v_ned[0]) * (vn_m_s - v_ned[0]) + (ve_m_s - v_ned[1]) * (ve_m_s - v_ned[1])) >
             self->cfg.vel_gate_m_s + self->cfg.accel_max_m_s2 * a) {
         return reject(s, DP_MON_NAV_JUMP);
@@ -438,6 +441,7 @@ dp_mon_nav_verdict_t dp_mon_nav_att(dp_mon_t *self, dp_real_t yaw_rad, dp_real_t
 {
     dp_mon_src_t *s;
     dp_real_t a;
+    dp_real_t g;
     int same;
     if (self == NULL || raw == NULL || !self->initialised) {
         return DP_MON_NAV_ACCEPT;
@@ -462,8 +466,10 @@ dp_mon_nav_verdict_t dp_mon_nav_att(dp_mon_t *self, dp_real_t yaw_rad, dp_real_t
     if (s->rejecting && a > self->cfg.dr_max_s) {
         return att_accept(self, yaw_rad, r_rad_s, t_us);
     }
-    /* MON-6 heading: |wrap(psi - psi_dr)| > yaw_gate + yaw_gate_rate a */
-    if (DP_FABS(dp_wrap_pi(yaw_rad - self->eta_dr[2])) > self->cfg.yaw_gate_rad + self->cfg.yaw_gate_rate_rad_s * a) {
+    /* MON-6 heading: |wrap(psi - psi_dr)| > max(yaw_gate + yaw_gate_rate a, floor) */
+    g = self->cfg.yaw_gate_rad + self->cfg.yaw_gate_rate_rad_s * a;
+    g = (self->yaw_gate_floor_rad > g) ? self->yaw_gate_floor_rad : g;
+    if (DP_FABS(dp_wrap_pi(yaw_rad - self->eta_dr[2])) > g) {
         return reject(s, DP_MON_NAV_JUMP);
     }
     if (same) {

@@ -24,9 +24,9 @@
  *   dead-reckoned state (MON-5): nu_dot = M^-1 (tau_T + d_f - D nu), eta_dot = J(psi) nu, Euler with dt, reset to
  *     every accepted sample; d_f is the observer's d_hat low-pass filtered (time constant d_tau_s) while nav is
  *     trusted, frozen while it is not;
- *   jump gate (MON-6): a fix is rejected when |p - p_dr| > pos_gate + pos_gate_rate a (a = age of the last
- *     accepted fix), or its velocity differs from the dead-reckoned one by more than vel_gate + accel_max a;
- *     heading likewise with yaw_gate + yaw_gate_rate a;
+ *   jump gate (MON-6): a fix is rejected when |p - p_dr| > max(pos_gate + pos_gate_rate a, pos_gate_floor) (a =
+ *     age of the last accepted fix), or its velocity differs from the dead-reckoned one by more than vel_gate +
+ *     accel_max a; heading likewise with max(yaw_gate + yaw_gate_rate a, yaw_gate_floor);
  *   frozen: every field of the sample (lat, lon, vn, ve / yaw, yaw rate) identical while thrust acts (sum |f_fb| of
  *     the available thrusters >= freeze_f_N): attitude after freeze_s; position after freeze_s when the attitude is
  *     frozen too, the reckoning has left the repeated fix by freeze_dx_m, another nav source moved (peer_live) or
@@ -173,6 +173,11 @@ typedef struct {
                                     positions is then frozen after DP_MON_LIVE_REPEATS repeats and freeze_s. 0
                                     (the default): a noise-free source
                                     may repeat at rest, and freeze_long_s decides when nothing else does */
+    dp_real_t pos_gate_floor_m;   /**< set by the caller: the position gate of MON-6 is never below this, m (0:
+                                       none). The node sets the estimator's own gate (dp_nav_gate) while the monitor
+                                       is anchored on the estimate (WAVE_FILTER, a gap longer than the stale age) or
+                                       the estimator catches up after one */
+    dp_real_t yaw_gate_floor_rad; /**< the same for the heading gate, rad */
     int initialised;
 } dp_mon_t;
 

@@ -676,6 +676,11 @@ dp_status_t dp_node_set_mode(dp_node_t *self, dp_node_mode_t mode, uint64_t t_us
     }
     self->t_pos_fed_us = self->nav.t_pos_us; /* the estimator is initialised from these samples */
     self->t_att_fed_us = self->nav.t_att_us;
+    for (i = 0u; i < dp_node_navsel_count(self); ++i) {
+        /* a fresh estimator (or none): no gate floor left from the last engagement (est_anchor_monitors) */
+        dp_node_navsel_mon(self, i)->pos_gate_floor_m = DP_R(0.0);
+        dp_node_navsel_mon(self, i)->yaw_gate_floor_rad = DP_R(0.0);
+    }
     dp_vcopy(self->sp, in.eta);
     dp_vcopy(self->sp_target, in.eta);
     dp_vzero(self->sp_rate);
@@ -837,6 +842,8 @@ static void est_anchor_monitors(dp_node_t *self, uint64_t t_us)
     const dp_nav_est_t *e = &self->ctrl.nav.est;
     const dp_real_t us = DP_R(1e6);
     dp_vec3_t y;
+    dp_real_t g_pos;
+    dp_real_t g_hdg;
     unsigned k;
     if (!dp_nav_pos_initialised(&self->ctrl.nav)) {
         return;
@@ -844,6 +851,8 @@ static void est_anchor_monitors(dp_node_t *self, uint64_t t_us)
     for (k = 0u; k < DP_DOF; ++k) {
         y[k] = e->eta_hat[k] + e->xi[k][1];
     }
+    g_pos = dp_nav_gate(&self->ctrl.nav, DP_NAV_POS);
+    g_hdg = dp_nav_gate(&self->ctrl.nav, DP_NAV_HDG);
     for (k = 0u; k < dp_node_navsel_count(self); ++k) {
         dp_mon_t *m = dp_node_navsel_mon(self, k);
         const int pos = m->pos.have && ((dp_real_t)(t_us - m->pos.t_acc_us) > self->cfg.ctrl.nav.stale_pos_s * us);
@@ -851,6 +860,10 @@ static void est_anchor_monitors(dp_node_t *self, uint64_t t_us)
         if (pos || att) {
             dp_mon_nav_anchor(m, y, e->nu_hat, pos, att);
         }
+        /* judged against the estimate, the monitor's gate is no tighter than the estimator's own (with its
+         * catch-up gate): else after a gap the drifted estimate's monitor refuses what the estimator would take */
+        m->pos_gate_floor_m = (pos || self->ctrl.nav.gate_hold[DP_NAV_POS] > DP_R(0.0)) ? g_pos : DP_R(0.0);
+        m->yaw_gate_floor_rad = (att || self->ctrl.nav.gate_hold[DP_NAV_HDG] > DP_R(0.0)) ? g_hdg : DP_R(0.0);
     }
 }
 

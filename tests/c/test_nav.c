@@ -191,6 +191,15 @@ static void test_nav_vectors_explicit(void **state)
     run_sequence("tests/vectors/nav_explicit.txt");
 }
 
+/* The catch-up gate (D-NAV-13): after a 20 s GNSS dropout the fixes return 8.5 m from the estimate (inside the gate
+ * grown with the gap, outside its age-0 size) and after a 10 s gyro gap 12.6 deg off; the estimate is brought to
+ * them with no rejection (the numpy reference without the catch-up gate rejects 247 fixes and never returns). */
+static void test_nav_vectors_catchup(void **state)
+{
+    (void)state;
+    run_sequence("tests/vectors/nav_catchup.txt");
+}
+
 /* ---- configuration ----------------------------------------------------------------------------------------- */
 
 /* In the configuration tests: one field of base set to value, and both the check and init return want (the
@@ -731,6 +740,7 @@ int main(void)
         cmocka_unit_test(test_nav_vectors_seq),
         cmocka_unit_test(test_nav_vectors_gen),
         cmocka_unit_test(test_nav_vectors_explicit),
+        cmocka_unit_test(test_nav_vectors_catchup),
         cmocka_unit_test(test_nav_check),
         cmocka_unit_test(test_nav_check_explicit),
         cmocka_unit_test(test_nav_outlier_rejected),

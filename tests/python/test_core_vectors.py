@@ -302,7 +302,39 @@ NAV_CNT = {"n_pos_acc": ("n_accepted", 0), "n_pos_rej": ("n_rejected", 0), "n_hd
            "n_ref_rng": ("n_refused_range", None)}
 
 
-@pytest.mark.parametrize("name", ["nav_seq.txt", "nav_gen.txt", "nav_explicit.txt"])
+def test_nav_catchup_sequence_locks_out_an_estimator_without_the_catch_up_gate() -> None:
+    """nav_catchup.txt exercises the catch-up gate (D-NAV-13): the same sequence through the numpy reference with
+    the gate held at 0 rejects every fix after the first back (the age-0 gate is tighter than the 8.5 m the
+    estimate is off) and stays stale; with it none is rejected and the estimate returns to the fixes."""
+    import nav_ref
+
+    class NoCatchUp(nav_ref.Nav):
+        def _gate(self, kind: str, innov2: float, flags_out: list) -> int:
+            setattr(self, kind + "_hold", 0.0)
+            use = super()._gate(kind, innov2, flags_out)
+            setattr(self, kind + "_hold", 0.0)
+            return use
+
+    def final(cls: type) -> tuple[int, int, float]:
+        saved, nav_ref.Nav = nav_ref.Nav, cls
+        try:  # the generator of nav_catchup.txt (all_files), through cls
+            text = nav_ref.gen_seq(nav_ref.M_PAPER, nav_ref.D_PAPER, "x", 14, 900, 1.0, False, catch_up=True)
+        finally:
+            nav_ref.Nav = saved
+        p, c, r = reference.parse(text)
+        ci = {n: i for i, n in enumerate(c)}
+        return int(r[-1, ci["n_pos_rej"]]), int(r[-1, ci["out_flags"]]), float(r[-1, ci["y0"]] - r[-1, ci["eta_hat0"]])
+
+    rej, flags, err = final(NoCatchUp)
+    assert rej > 200 and flags & nav_ref.FLAG_POS_STALE and abs(err) > 4.0, (rej, flags, err)
+    rej, flags, err = final(nav_ref.Nav)
+    assert rej == 0 and flags == 0 and abs(err) < 1.0, (rej, flags, err)
+    # and that is the sequence of the committed file (the C and cffi runs are held to it)
+    _, cols, rows = load("nav_catchup.txt")
+    assert int(rows[-1, cols["n_pos_rej"]]) == 0 and int(rows[-1, cols["out_flags"]]) == 0
+
+
+@pytest.mark.parametrize("name", ["nav_seq.txt", "nav_gen.txt", "nav_explicit.txt", "nav_catchup.txt"])
 def test_nav_vectors(core: ModuleType, name: str) -> None:
     """Free run of dp_nav_step over the reference sequence: status, flags and counters equal; estimates within
     1e-9 (double) / 2e-4 (positions, bias) and 1e-3 (velocities) (float) of each quantity's scale, as test_nav.c."""

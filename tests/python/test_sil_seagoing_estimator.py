@@ -134,6 +134,23 @@ def test_a_50_m_jump_is_not_followed():
     assert hat_err[after].max() < 5.0
 
 
+def test_after_a_long_dropout_the_estimator_catches_up_with_the_returned_fixes():
+    """Hs 4 m, a 20 s GNSS dropout (seed 56): the estimate drifts 7.7 m from the ship in the gap. The returning
+    fixes are inside the gate grown with the gap (9 m) but not its age-0 size (5 m); before the catch-up gate
+    (D-NAV-13) the fix after the re-acquisition was rejected, the track went stale again and never came back (the
+    ship lost: 152 m at 380 s). Now every fix is taken back and the ship returns to station."""
+    r = sim.run(load_scenario("seagoing-hs40-est", {"seed": 56, "sensors.gnss.dropouts": [[200.0, 220.0]]}))
+    t = r.t
+    flags = np.asarray(r.out["nav_flags"]).astype(int)
+    assert np.all(flags[(t > 203.0) & (t < 220.0)] & 1)                  # stale in the gap
+    assert not np.any(flags[t > 225.0] & (1 | 4))                         # taken back: never stale nor an outlier
+    err = np.hypot(*(np.asarray(r.out["eta_hat"])[:, :2] - r.eta[:, :2]).T)
+    assert err[(t > 219.0) & (t < 220.0)].max() > 6.0                     # how far it had drifted (7.7 m)
+    assert err[t > 260.0].max() < 3.0
+    e = r.error()
+    assert np.hypot(e[:, 0], e[:, 1])[t > 300.0].max() < 8.0              # back on station (Hs 4 m scatter)
+
+
 def test_ideal_sensors_in_wave_filter_mode_flag_every_sample():
     need_estimator()
     r = sim.run(load_scenario("seagoing-hs25-est", {"duration_s": 20.0, "sensors.ideal": True}))

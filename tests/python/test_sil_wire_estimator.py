@@ -312,3 +312,24 @@ def test_through_the_node_a_single_frozen_reference_is_declared_at_once_and_neve
     # measured 7.6 m when the chain gave up (21.7 m before); STANDBY then drifts with the 2 kn current
     assert rad[(w.r.t >= 150.0) & (w.r.t <= t_standby)].max() < 10.0, rad[(w.r.t <= t_standby)].max()
     assert rad[w.r.t >= 150.0].max() < 30.0
+
+
+def test_through_the_node_the_monitor_never_refuses_what_the_estimator_takes_back() -> None:
+    """Hs 4 m, a 20 s GNSS dropout (seed 56) through the node: the node's monitor, anchored on the drifted
+    estimate, judges the returning fixes with a gate no tighter than the estimator's own (its catch-up gate
+    included). Before, its own gate (2 m + 0.1 m/s) refused all twelve returning fixes, the chain went to STANDBY
+    31 s after the gap began and the ship was 20 m off before the operator re-engaged."""
+    scn = load_scenario("seagoing-hs40-est", {"duration_s": 300.0, "seed": 56,
+                                              "sensors.gnss.dropouts": [[200.0, 220.0]]})
+    link: Any = make_link("virtual", scn.ctrl_cfg, len(scn.specs), node_params=sim.node_lag_params(scn))
+    node = link.node
+    try:
+        r = sim.run(scn, link=link)
+        rejected = int(node.node.n_nav_rejected)
+        stale_end = (node.alarms & ALARM_EST_STALE) != 0
+    finally:
+        link.close()
+    assert rejected == 0
+    assert r.counters["op_reengage"] == 0 and not stale_end and np.all(r.status == 0)
+    rad = _lf_radius(r)
+    assert rad[r.t > 200.0].max() < 16.0, rad[r.t > 200.0].max()           # measured 12.6 m (20.0 m before)

@@ -92,6 +92,8 @@ class Nav:
     hdg_lag: float = 0.0
     pos_run: int = 0
     hdg_run: int = 0
+    pos_hold: float = 0.0   # the catch-up gate (dp_nav_t.gate_hold, D-NAV-13)
+    hdg_hold: float = 0.0
     pos_init: bool = False
     hdg_init: bool = False
     pos_lock: bool = False
@@ -165,14 +167,14 @@ class Nav:
     def _init_pos(self, eta, lag) -> None:
         self.eta[0:2] = eta[0:2]
         self.xi[0:2, :] = 0.0
-        self.pos_n, self.pos_lag, self.pos_run = 0, lag, 0
+        self.pos_n, self.pos_lag, self.pos_run, self.pos_hold = 0, lag, 0, 0.0
         self.pos_init = self.pos_lock = True
         self.n["pos_acc"] += 1
 
     def _init_hdg(self, eta, lag) -> None:
         self.eta[2] = wrap(eta[2])
         self.xi[2, :] = 0.0
-        self.hdg_n, self.hdg_lag, self.hdg_run = 0, lag, 0
+        self.hdg_n, self.hdg_lag, self.hdg_run, self.hdg_hold = 0, lag, 0, 0.0
         self.hdg_init = self.hdg_lock = True
         self.n["hdg_acc"] += 1
 
@@ -180,11 +182,13 @@ class Nav:
         """0: not used; 1: used; 2: used, completes a re-acquisition (injection step dt)."""
         c = self.cfg
         if kind == "pos":
-            g = c["gate_pos_m"] + c["gate_pos_rate_m_s"] * self.age("pos")
+            g0, g = c["gate_pos_m"], c["gate_pos_m"] + c["gate_pos_rate_m_s"] * self.age("pos")
             stale = c["stale_pos_s"]
         else:
-            g = c["gate_hdg_rad"] + c["gate_hdg_rate_rad_s"] * self.age("hdg")
+            g0, g = c["gate_hdg_rad"], c["gate_hdg_rad"] + c["gate_hdg_rate_rad_s"] * self.age("hdg")
             stale = c["stale_hdg_s"]
+        hold = getattr(self, kind + "_hold")
+        g += hold
         if not innov2 <= g * g:
             self.n[kind + "_rej"] += 1
             flags_out[0] |= FLAG_OUTLIER
@@ -202,8 +206,12 @@ class Nav:
             setattr(self, kind + "_run", 0)
             setattr(self, kind + "_lock", True)
             self.n[kind + "_acc"] += 1
+            # catch-up gate: a re-acquisition beyond the age-0 gate opens it at |y~|
+            setattr(self, kind + "_hold", math.sqrt(innov2) if innov2 > g0 * g0 else 0.0)
             return 2
         self.n[kind + "_acc"] += 1
+        # ... and each accepted sample keeps it open at its |y~| until one is inside the age-0 gate
+        setattr(self, kind + "_hold", math.sqrt(innov2) if hold > 0.0 and innov2 > g0 * g0 else 0.0)
         return 1
 
     def step(self, flags: int, eta, nu, pos_lag: float, hdg_lag: float, tau) -> tuple[int, dict]:
@@ -374,7 +382,8 @@ def truth(t: np.ndarray, psi0: float, seed: int) -> tuple[np.ndarray, np.ndarray
     return lf, wf
 
 
-def gen_seq(M, D, title: str, seed: int, steps: int, psi0: float, events: bool, over: dict | None = None) -> str:
+def gen_seq(M, D, title: str, seed: int, steps: int, psi0: float, events: bool, over: dict | None = None,
+            catch_up: bool = False) -> str:
     dt = 0.1
     # what both builds read; staleness limits off the multiples of dt so that no flag sits on a rounding boundary
     cfg = {k: (int(v) if k in ("reacq_n", "explicit_gains") else f32(v))
@@ -410,6 +419,17 @@ def gen_seq(M, D, title: str, seed: int, steps: int, psi0: float, events: bool, 
                 pos_lag = 0.7                               # out of order (older than the last fix): refused
             if k == 570:
                 hdg_lag = 1.5                               # older than lag_max_s: refused
+        if catch_up:
+            if 200 <= k < 400:
+                flags &= ~MEAS_POS                          # a 20 s GNSS dropout ...
+            if k >= 400:
+                y = y + np.array([8.5, 0.0, 0.0])           # ... after which the fixes are 8.5 m off (inside the
+                #                                             gate grown in the gap, outside its age-0 size: without
+                #                                             the catch-up gate every later fix is rejected)
+            if 600 <= k < 700:
+                flags &= ~MEAS_HDG                          # a 10 s gyro gap ...
+            if k >= 700:
+                y = y + np.array([0.0, 0.0, 0.22])          # ... after which the gyro is 12.6 deg off
         y[2] = wrap(y[2])                                   # the gyro reports [-pi, pi)
         y = f32(y)
         tau = f32(np.array([2.0e4 * math.sin(0.05 * k * dt), -1.0e4, 5.0e4 * math.cos(0.03 * k * dt)]))
@@ -429,6 +449,9 @@ def all_files() -> dict[str, str]:
         "nav_gen.txt": gen_seq(M_GEN, D_PAPER, "non-diagonal M, no events", 12, 400, -0.5, False),
         "nav_explicit.txt": gen_seq(M_PAPER, D_PAPER, "paper ship, explicit (Kalman-designed) yaw gains, events",
                                     13, 800, 3.0, True, EXPLICIT_YAW),
+        "nav_catchup.txt": gen_seq(M_PAPER, D_PAPER, "paper ship, the catch-up gate: the fixes back 8.5 m and the "
+                                   "gyro 12.6 deg off after gaps", 14, 900, 1.0, False,
+                                   catch_up=True),
     }
 
 
