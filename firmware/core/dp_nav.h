@@ -56,10 +56,11 @@
  *      both initialised; a non-finite result is refused (state held, counted, DP_NAV_FLAG_UPD_REJECTED).
  *
  * Cost per dp_nav_step: 2 sin + 2 cos (rotation before and after the correction), 3 dp_wrap_pi (1 floor each),
- * no sqrt (the gate compares squares; one while a catch-up gate is open), 3 3x3 mat-vec and about 100 further multiply-adds; no loop longer than
- * DP_DOF (measured: about 1,300 host instructions per call, docs/nav.md). dp_nav_check/init (cold): 6 pow (for
- * exp), 6 sin, 6 cos, 6 sqrt and at most 3 DP_NAV_CHECK_N Jury tests (about 60 flops each); per DOF with explicit
- * gains instead DP_NAV_CHECK_N x (DP_NAV_CHECK_SQ + 2) 5x5 matrix products (about 2,800 multiply-adds per n).
+ * no sqrt (the gate compares squares; one per kind while a catch-up gate is open), 3 3x3 mat-vec and about 100
+ * further multiply-adds; no loop longer than DP_DOF (measured: about 1,300 host instructions per call,
+ * docs/nav.md). dp_nav_check/init (cold): 6 pow (for exp), 6 sin, 6 cos, 6 sqrt and at most 3 DP_NAV_CHECK_N Jury
+ * tests (about 60 flops each); per DOF with explicit gains instead DP_NAV_CHECK_N x (DP_NAV_CHECK_SQ + 2) 5x5
+ * matrix products (about 2,800 multiply-adds per n).
  */
 #ifndef DP_NAV_H
 #define DP_NAV_H
