@@ -119,9 +119,12 @@ typedef enum {
     DP_NODE_ENGAGE_OK = 0,          /**< every check passed */
     DP_NODE_ENGAGE_NO_DATUM = 1,    /**< no datum yet (no valid fix, none configured) */
     DP_NODE_ENGAGE_NO_NAV = 2,      /**< position or heading missing or older than nav_stale_us (WAVE_FILTER: the
-                                         estimator's stale ages), or the one nav source declared frozen */
+                                         estimator's stale ages) */
     DP_NODE_ENGAGE_NO_THRUSTER = 3, /**< no thruster available to the allocator */
-    DP_NODE_ENGAGE_CTRL = 4         /**< the controller refused to be seeded (dp_ctrl_reset) */
+    DP_NODE_ENGAGE_CTRL = 4,        /**< the controller refused to be seeded (dp_ctrl_reset) */
+    DP_NODE_ENGAGE_NAV_FROZEN = 5   /**< the one nav source's position or attitude is a declared frozen run (checked
+                                         after the datum, before the freshness: its dead reckoning may keep nav
+                                         fresh, and it is no fix to engage on) */
 } dp_node_engage_t;
 
 /** Alive counters of every CAN frame are 4 bits (docs/node.md): counter arithmetic is modulo 16. */

@@ -702,11 +702,11 @@ dp_node_engage_t dp_node_engage_check(const dp_node_t *self, uint64_t t_us)
     if (!self->datum_valid) {
         return DP_NODE_ENGAGE_NO_DATUM;
     }
+    if (dp_node_navsel_count(self) <= 1u && (self->mon.pos.frozen || self->mon.att.frozen)) {
+        return DP_NODE_ENGAGE_NAV_FROZEN; /* the one source is frozen: its dead reckoning is no fix to engage on */
+    }
     if (!(dp_node_est_mode(self) ? est_fresh(self, t_us) : dp_node_nav_fresh(self, t_us))) {
         return DP_NODE_ENGAGE_NO_NAV;
-    }
-    if (dp_node_navsel_count(self) <= 1u && (self->mon.pos.frozen || self->mon.att.frozen)) {
-        return DP_NODE_ENGAGE_NO_NAV; /* the one source is frozen: its dead reckoning is no fix to engage on */
     }
     if (self->avail_mask == 0u) {
         return DP_NODE_ENGAGE_NO_THRUSTER;

@@ -763,7 +763,8 @@ static int send_by_id(dp_node_t *self, uint32_t id)
 static const char *const k_engage_text[] = {"", "Engage refused: no datum (no position fix yet)",
                                             "Engage refused: nav not fresh (position/heading)",
                                             "Engage refused: no thruster available",
-                                            "Engage refused: controller could not be seeded"};
+                                            "Engage refused: controller could not be seeded",
+                                            "Engage refused: nav frozen (the fix repeats)"};
 
 /** A refused engage says why (STATUSTEXT next to the COMMAND_ACK). */
 static void explain_engage_refusal(dp_node_t *self, uint64_t t_us)

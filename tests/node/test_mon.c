@@ -690,6 +690,21 @@ static void test_node_nav_frozen_chain(void **state)
     assert_true(k_stale >= 18 && k_stale <= 26);
     assert_true(k_standby >= k_stale + 16 && k_standby <= k_stale + 19);
     assert_true(n->alarms & DP_NODE_ALARM_NAV_TIMEOUT);
+    /* in STANDBY the frozen run stays refused: no engage on it, and the reason given; a live fix ends it */
+    for (k = 0; k < 20; ++k) {
+        (void)world_tick(n, &w);
+    }
+    assert_true(n->mon.pos.frozen);
+    assert_int_equal(dp_node_engage_check(n, w.t), DP_NODE_ENGAGE_NAV_FROZEN);
+    assert_int_equal(dp_node_set_mode(n, DP_NODE_MODE_AUTO, w.t), DP_ERR_STATE);
+    assert_int_equal(n->mode, DP_NODE_MODE_STANDBY);
+    w.frozen = 0;
+    for (k = 0; k < 3; ++k) {
+        (void)world_tick(n, &w);
+    }
+    assert_false(n->mon.pos.frozen);
+    assert_int_equal(dp_node_engage_check(n, w.t), DP_NODE_ENGAGE_OK);
+    assert_int_equal(dp_node_set_mode(n, DP_NODE_MODE_AUTO, w.t), DP_OK);
 }
 
 int main(void)
