@@ -562,6 +562,8 @@ NAV_COLD dp_status_t dp_nav_reset(dp_nav_t *self, const dp_nav_meas_t *meas)
     memset(self->est.xi, 0, sizeof(self->est.xi));
     self->n[DP_NAV_POS] = 0u;
     self->n[DP_NAV_HDG] = 0u;
+    self->gate_hold[DP_NAV_POS] = DP_R(0.0); /* a new track has nothing to catch up with */
+    self->gate_hold[DP_NAV_HDG] = DP_R(0.0);
     init_flagged(self, meas);
     return DP_OK;
 }
