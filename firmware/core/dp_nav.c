@@ -605,6 +605,11 @@ dp_real_t dp_nav_gate(const dp_nav_t *self, int k)
     return self->gate0[k] + self->gate_rate[k] * age_of(self, k) + self->gate_hold[k];
 }
 
+int dp_nav_catching_up(const dp_nav_t *self, int k)
+{
+    return self->gate_hold[k] > DP_R(0.0);
+}
+
 void dp_nav_peek(const dp_nav_t *self, dp_nav_out_t *out)
 {
     int i;

@@ -259,4 +259,8 @@ int dp_nav_pos_initialised(const dp_nav_t *self);
  *  would take back.) */
 dp_real_t dp_nav_gate(const dp_nav_t *self, int k);
 
+/** 1 while kind k's catch-up gate is open (a re-acquisition beyond the age-0 gate not yet caught up), else 0.
+ *  Pure. */
+int dp_nav_catching_up(const dp_nav_t *self, int k);
+
 #endif /* DP_NAV_H */

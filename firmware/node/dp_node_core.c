@@ -862,8 +862,8 @@ static void est_anchor_monitors(dp_node_t *self, uint64_t t_us)
         }
         /* judged against the estimate, the monitor's gate is no tighter than the estimator's own (with its
          * catch-up gate): else after a gap the drifted estimate's monitor refuses what the estimator would take */
-        m->pos_gate_floor_m = (pos || self->ctrl.nav.gate_hold[DP_NAV_POS] > DP_R(0.0)) ? g_pos : DP_R(0.0);
-        m->yaw_gate_floor_rad = (att || self->ctrl.nav.gate_hold[DP_NAV_HDG] > DP_R(0.0)) ? g_hdg : DP_R(0.0);
+        m->pos_gate_floor_m = (pos || dp_nav_catching_up(&self->ctrl.nav, DP_NAV_POS)) ? g_pos : DP_R(0.0);
+        m->yaw_gate_floor_rad = (att || dp_nav_catching_up(&self->ctrl.nav, DP_NAV_HDG)) ? g_hdg : DP_R(0.0);
     }
 }
 

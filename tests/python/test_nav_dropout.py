@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from holdfast_sil import sim
 from holdfast_sil.scenario import load_scenario
 
@@ -29,10 +30,16 @@ def test_the_cost_is_the_dropouts_own() -> None:
         assert r["step_after_m"] > 0.0 and r["step_before_m"] > 0.0
 
 
-def test_a_sea_without_a_dropout_costs_nothing_and_the_fixes_are_found() -> None:
+def test_another_sea_is_told_apart_and_a_run_without_a_dropout_is_refused() -> None:
     a = sim.run(load_scenario("seagoing-hs25-dropout-est-pid", SETS))
-    c = nav_dropout.cost_of(a, a, 50.0)
-    assert c["cost_m"] == 0.0 and c["identical_before"] == 1.0
+    # a different sea (seed) as the "without" run: the tool's premise check sees it
+    other = sim.run(load_scenario("seagoing-hs25-dropout-est-pid", {**SETS, "seed": 42,
+                                                                     "sensors.gnss.dropouts": []}))
+    assert nav_dropout.cost_of(a, other, 50.0)["identical_before"] == 0.0
+    # a scenario without a dropout has nothing to measure: refused, not a cost of 0
+    nodrop = sim.run(load_scenario("seagoing-hs25-dropout-est-pid", {**SETS, "sensors.gnss.dropouts": []}))
+    with pytest.raises(SystemExit, match="no GNSS dropout"):
+        nav_dropout.cost_of(nodrop, a, 50.0)
     # the last fix before the gap (200-210 s) and the first after it: the scenario's 1 Hz fixes at 199 and 210 s
     fresh = (np.asarray(a.info["inputs"]["meas_flags"], dtype=np.uint32) & 1) != 0
     assert not np.any(fresh & (a.t >= 200.0) & (a.t < 210.0))
