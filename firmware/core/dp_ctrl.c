@@ -30,12 +30,13 @@
 #define DP_CTRL_ANGLE_MAX_RAD DP_R(1.0e5)
 
 /*
- * Host bound, both variants. 9216 B (9 KiB) since the consequence analysis (dp_conseq_t); 8448 B (8 KiB + 256 B)
+ * Host bound, both variants. 9728 B (9.5 KiB) since the estimator's velocity aiding (D-NAV-14); 9216 B (9 KiB)
+ * since the consequence analysis (dp_conseq_t); 8448 B (8 KiB + 256 B)
  * before it, since the allocator's kinds, bias and hold (D-ALLOC-9/10)
  * joined the nav estimator: the double build (host reference only, never on a target) needs 8240 B; the target's
  * float state is held to its own budget (firmware/port/cortex-m/dp_sizes.c, tools/wcet/budget.toml).
  */
-DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 9216u, ctrl_state_fits_9k);
+DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 9728u, ctrl_state_fits_9k5);
 
 /* ---------------------------------------------------------------------------------------------------------------- */
 

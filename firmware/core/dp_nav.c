@@ -44,7 +44,7 @@
 static const uint32_t kind_flag[2] = {DP_MEAS_POS, DP_MEAS_HDG};
 
 DP_STATIC_ASSERT(DP_NAV_CHECK_N <= 65535u, nav_check_n_fits_u16);
-DP_STATIC_ASSERT(sizeof(dp_nav_est_t) == 15u * sizeof(dp_real_t), nav_est_is_contiguous);
+DP_STATIC_ASSERT(sizeof(dp_nav_est_t) == 18u * sizeof(dp_real_t), nav_est_is_contiguous);
 
 /* ---------------------------------------------------------------------------------------------------------------- */
 /* Configuration                                                                                                     */
@@ -233,6 +233,242 @@ NAV_NOINLINE NAV_COLD static int loop5_stable(const dp_real_t phi[4], dp_real_t 
     return 1;
 }
 
+/* 6 x 6 products of the velocity-aided check (D-NAV-14), as the 5 x 5 ones */
+typedef dp_real_t nav_m6_t[6][6];
+
+NAV_NOINLINE NAV_COLD static void m6_mul(nav_m6_t out, nav_m6_t a, nav_m6_t b)
+{
+    int r, c, k;
+    for (r = 0; r < 6; ++r) {
+        for (c = 0; c < 6; ++c) {
+            dp_real_t acc = DP_R(0.0);
+            for (k = 0; k < 6; ++k) {
+                acc += a[r][k] * b[k][c];
+            }
+            out[r][c] = acc;
+        }
+    }
+}
+
+/** 1 iff ||S^(2^DP_NAV_CHECK_SQ)||_inf < 1/2 (S is overwritten); ||.||_inf as m5_norm, NaN rows taken. */
+NAV_NOINLINE NAV_COLD static int m6_powers_vanish(nav_m6_t S)
+{
+    nav_m6_t T;
+    uint32_t q;
+    dp_real_t norm = DP_R(0.0);
+    for (q = 0u; q <= DP_NAV_CHECK_SQ; ++q) {
+        int r, c;
+        norm = DP_R(0.0);
+        for (r = 0; r < 6; ++r) {
+            dp_real_t row = DP_R(0.0);
+            for (c = 0; c < 6; ++c) {
+                row += DP_FABS(S[r][c]);
+            }
+            if (!(row <= norm)) {
+                norm = row;
+            }
+        }
+        if (!(norm < DP_R(1.0e30))) {
+            return 0; /* growing (or NaN): unstable */
+        }
+        if ((norm < DP_R(1.0e-30)) || (q == DP_NAV_CHECK_SQ)) {
+            break; /* vanished, or the last power: judge it */
+        }
+        m6_mul(T, S, S);
+        memcpy(S, T, sizeof(T));
+    }
+    return norm < DP_R(0.5);
+}
+
+/**
+ * Stability of a velocity-aided DOF's six-state error loop, x = (xi1, xi2, xi3, eta, nu, b) at psi = 0 (D-NAV-14),
+ * for every constant position interval n = 1 .. n_max, with a velocity sample every period ("dense") and with one
+ * at each position sample only ("sparse"):
+ *   one period   A: the wave block expm(A_w3 dt) (phi, and the drive column vc = (c1, c2, exp(-a dt))), eta, nu, b
+ *                as loop5_stable
+ *   corrections  Pv = I - Lv Cv,  Cv = (vwc0, vwc1, 1, 0, 1, 0) (the wave velocity and nu);
+ *                Pp = I - Lp Cp,  Cp = (0, 1, 0, 1, 0, 0), the velocity first (dp_nav.h step 3)
+ *   dense  G_n = (A Pv)^(n-1) A Pp Pv,   sparse  G_n = A^n Pp Pv;  accepted iff both ||G_n^(2^SQ)||_inf < 1/2.
+ * Lp, Lv as dp_nav_t stores them, with the nu component premultiplied by mi. Cost: per n and family 1-2 products
+ * and at most DP_NAV_CHECK_SQ squarings of 6 x 6.
+ */
+NAV_NOINLINE NAV_COLD static int loop6_stable(const dp_real_t phi[4], const dp_real_t vc[3], const dp_real_t vwc[2],
+                                              dp_real_t dt_s, dp_real_t mi, dp_real_t di, dp_real_t beta,
+                                              const dp_real_t Lp[6], const dp_real_t Lv[6], uint32_t n_max)
+{
+    static const dp_real_t cp[6] = {DP_R(0.0), DP_R(1.0), DP_R(0.0), DP_R(1.0), DP_R(0.0), DP_R(0.0)};
+    const dp_real_t cv[6] = {vwc[0], vwc[1], DP_R(1.0), DP_R(0.0), DP_R(1.0), DP_R(0.0)};
+    nav_m6_t A;
+    nav_m6_t PpPv; /* Pp Pv */
+    nav_m6_t APv;  /* A Pv */
+    nav_m6_t Dn;   /* (A Pv)^(n-1) */
+    nav_m6_t An;   /* A^n */
+    nav_m6_t S;
+    nav_m6_t T;
+    uint32_t n;
+    int r, c;
+
+    memset(A, 0, sizeof(A));
+    A[0][0] = phi[0];
+    A[0][1] = phi[1];
+    A[0][2] = vc[0];
+    A[1][0] = phi[2];
+    A[1][1] = phi[3];
+    A[1][2] = vc[1];
+    A[2][2] = vc[2];
+    A[3][3] = DP_R(1.0);
+    A[3][4] = dt_s;
+    A[4][4] = DP_R(1.0) - dt_s * mi * di;
+    A[4][5] = dt_s * mi;
+    A[5][5] = beta;
+    /* Pv = I - Lv cv^T; Pp Pv = Pv - Lp (cp^T Pv) */
+    for (r = 0; r < 6; ++r) {
+        for (c = 0; c < 6; ++c) {
+            S[r][c] = ((r == c) ? DP_R(1.0) : DP_R(0.0)) - Lv[r] * cv[c];
+        }
+    }
+    for (c = 0; c < 6; ++c) {
+        dp_real_t row = DP_R(0.0);
+        for (r = 0; r < 6; ++r) {
+            row += cp[r] * S[r][c];
+        }
+        for (r = 0; r < 6; ++r) {
+            PpPv[r][c] = S[r][c] - Lp[r] * row;
+        }
+    }
+    m6_mul(APv, A, S);
+    memset(Dn, 0, sizeof(Dn));
+    for (r = 0; r < 6; ++r) {
+        Dn[r][r] = DP_R(1.0);
+    }
+    memcpy(An, A, sizeof(An));
+    for (n = 1u; n <= n_max; ++n) {
+        /* dense: (A Pv)^(n-1) A Pp Pv */
+        m6_mul(T, A, PpPv);
+        m6_mul(S, Dn, T);
+        if (!m6_powers_vanish(S)) {
+            return 0;
+        }
+        /* sparse: A^n Pp Pv */
+        m6_mul(S, An, PpPv);
+        if (!m6_powers_vanish(S)) {
+            return 0;
+        }
+        m6_mul(T, APv, Dn);
+        memcpy(Dn, T, sizeof(Dn));
+        m6_mul(T, A, An);
+        memcpy(An, T, sizeof(An));
+    }
+    return 1;
+}
+
+/**
+ * The wave drive's column of expm(A_w3 dt) (D-NAV-14), A_w3 = [[0, 1, 0], [-w0^2, -2 lam w0, 1], [0, 0, -a]]:
+ * with g = (A_w + a I)^-1 e2 = (-1, a) / (a^2 - 2 lam w0 a + w0^2), (c1, c2) = (Phi - exp(-a dt) I) g, and
+ * c3 = exp(-a dt) (A_w commutes with Phi; the determinant is positive for lam < 1).
+ */
+NAV_NOINLINE NAV_COLD static void drive_column(dp_real_t w0, dp_real_t lam, dp_real_t a, dp_real_t dt_s,
+                                               const dp_real_t phi[4], dp_real_t vc[3])
+{
+    const dp_real_t e = NAV_EXP(-a * dt_s);
+    const dp_real_t det = a * a - DP_R(2.0) * lam * w0 * a + w0 * w0;
+    const dp_real_t g0 = DP_R(-1.0) / det;
+    const dp_real_t g1 = a / det;
+    vc[0] = (phi[0] - e) * g0 + phi[1] * g1;
+    vc[1] = phi[2] * g0 + (phi[3] - e) * g1;
+    vc[2] = e;
+}
+
+/** The aided gains of DOF i as dp_nav_t stores them: (xi1, xi2, xi3, eta, m L_nu, m L_b), position and velocity. */
+NAV_NOINLINE NAV_COLD static void vel_gains(const dp_nav_cfg_t *cfg, int i, dp_real_t m, dp_real_t Lp[6],
+                                            dp_real_t Lv[6])
+{
+    Lp[0] = cfg->L_p_xi1[i];
+    Lp[1] = cfg->L_p_xi2[i];
+    Lp[2] = cfg->L_p_xi3[i];
+    Lp[3] = cfg->L_p_eta[i];
+    Lp[4] = m * cfg->L_p_nu[i];
+    Lp[5] = m * cfg->L_p_b[i];
+    Lv[0] = cfg->L_v_xi1[i];
+    Lv[1] = cfg->L_v_xi2[i];
+    Lv[2] = cfg->L_v_xi3[i];
+    Lv[3] = cfg->L_v_eta[i];
+    Lv[4] = m * cfg->L_v_nu[i];
+    Lv[5] = m * cfg->L_v_b[i];
+}
+
+/*
+ * The velocity-aiding fields (D-NAV-14), read only with vel_aid != 0: vel_aid <= 7; gate_vel_m_s (0, 100],
+ * gate_vel_rad_s (0, 10], stale_vel_s (0, 60]; per aided DOF vel_drive_rad_s [0.01, 100], its twelve gains finite
+ * and |.| <= 1e3, and its six-state loop stable (loop6_stable) for every position interval up to its kind's
+ * staleness. Called after the rest of the configuration has been judged.
+ */
+NAV_NOINLINE NAV_COLD static dp_status_t check_vel(const dp_nav_cfg_t *cfg, const dp_model_t *model, dp_real_t dt_s)
+{
+    const dp_real_t sc[3] = {cfg->gate_vel_m_s, cfg->gate_vel_rad_s, cfg->stale_vel_s};
+    static const dp_real_t hi[3] = {DP_R(100.0), DP_R(10.0), DP_R(60.0)};
+    dp_vec3_t m;
+    int i, j;
+
+    if (cfg->vel_aid == 0u) {
+        return DP_OK;
+    }
+    if (cfg->vel_aid > 7u) {
+        return DP_ERR_INVAL;
+    }
+    if (!dp_all_finite(sc, 3u)) {
+        return DP_ERR_NANINF;
+    }
+    for (j = 0; j < 3; ++j) {
+        if (!(sc[j] > DP_R(0.0)) || !(sc[j] <= hi[j])) {
+            return DP_ERR_INVAL;
+        }
+    }
+    mass_scale(model, m);
+    for (i = 0; i < DP_DOF; ++i) {
+        dp_real_t Lp[6];
+        dp_real_t Lv[6];
+        dp_real_t p1[4];
+        dp_real_t vc[3];
+        const dp_real_t a = cfg->vel_drive_rad_s[i];
+        const dp_real_t n_stale = ((i < 2) ? cfg->stale_pos_s : cfg->stale_hdg_s) / dt_s;
+        uint32_t n_max = DP_NAV_CHECK_N;
+        if ((cfg->vel_aid & (1u << i)) == 0u) {
+            continue;
+        }
+        vel_gains(cfg, i, DP_R(1.0), Lp, Lv);
+        if (!dp_isfinite(a) || !dp_all_finite(Lp, 6u) || !dp_all_finite(Lv, 6u)) {
+            return DP_ERR_NANINF;
+        }
+        if (!(a >= DP_R(0.01)) || !(a <= DP_R(100.0))) {
+            return DP_ERR_INVAL;
+        }
+        for (j = 0; j < 6; ++j) {
+            if (!(DP_FABS(Lp[j]) <= NAV_K_EXPLICIT_MAX) || !(DP_FABS(Lv[j]) <= NAV_K_EXPLICIT_MAX)) {
+                return DP_ERR_INVAL;
+            }
+        }
+        if (n_stale < (dp_real_t)DP_NAV_CHECK_N) {
+            n_max = (uint32_t)n_stale;
+            n_max += ((dp_real_t)n_max < n_stale) ? 1u : 0u; /* ceil */
+        }
+        vel_gains(cfg, i, m[i], Lp, Lv);
+        Lp[4] *= model->Minv[i][i];
+        Lv[4] *= model->Minv[i][i];
+        wave_phi(cfg->omega0_rad_s[i], cfg->lambda[i], dt_s, p1);
+        drive_column(cfg->omega0_rad_s[i], cfg->lambda[i], a, dt_s, p1, vc);
+        {
+            const dp_real_t vwc[2] = {-cfg->omega0_rad_s[i] * cfg->omega0_rad_s[i],
+                                      DP_R(-2.0) * cfg->lambda[i] * cfg->omega0_rad_s[i]};
+            if (!loop6_stable(p1, vc, vwc, dt_s, model->Minv[i][i], model->D[i][i], NAV_EXP(-dt_s / cfg->T_b_s[i]),
+                              Lp, Lv, n_max)) {
+                return DP_ERR_INVAL;
+            }
+        }
+    }
+    return DP_OK;
+}
+
 static int in_range(dp_real_t x, dp_real_t lo, dp_real_t hi)
 {
     return (x >= lo) && (x <= hi);
@@ -380,7 +616,7 @@ NAV_COLD dp_status_t dp_nav_check(const dp_nav_cfg_t *cfg, const dp_model_t *mod
             memcpy(pn, q, sizeof(pn));
         }
     }
-    return DP_OK;
+    return check_vel(cfg, model, dt_s);
 }
 
 /* The coefficients derived from a checked WAVE_FILTER configuration (init and retune); the estimates are kept. */
@@ -405,7 +641,26 @@ NAV_COLD static void nav_derive(dp_nav_t *self, const dp_nav_cfg_t *cfg)
         self->K4[i] = m[i] * cfg->k4[i];
         /* beta = exp(-dt / T_b): exact step of b_dot = -T_b^-1 b */
         self->beta[i] = NAV_EXP(-self->dt_s / cfg->T_b_s[i]);
+        /* velocity aiding (D-NAV-14): the drive column, the wave velocity's coefficients, the gains; a DOF that is
+         * not aided keeps xi3 = 0 (a retune that removes its bit drops its drive) */
+        if ((cfg->vel_aid & (1u << i)) != 0u) {
+            drive_column(cfg->omega0_rad_s[i], cfg->lambda[i], cfg->vel_drive_rad_s[i], self->dt_s, self->phi[i],
+                         self->vcoup[i]);
+            self->vwc[i][0] = -cfg->omega0_rad_s[i] * cfg->omega0_rad_s[i];
+            self->vwc[i][1] = DP_R(-2.0) * cfg->lambda[i] * cfg->omega0_rad_s[i];
+            vel_gains(cfg, i, m[i], self->Lp[i], self->Lv[i]);
+        } else {
+            memset(self->vcoup[i], 0, sizeof(self->vcoup[i]));
+            memset(self->vwc[i], 0, sizeof(self->vwc[i]));
+            memset(self->Lp[i], 0, sizeof(self->Lp[i]));
+            memset(self->Lv[i], 0, sizeof(self->Lv[i]));
+            self->est.xi[i][2] = DP_R(0.0);
+        }
     }
+    self->vel_bits = (uint8_t)cfg->vel_aid;
+    self->gate_vel[0] = cfg->gate_vel_m_s;
+    self->gate_vel[1] = cfg->gate_vel_rad_s;
+    self->stale_vel_s = cfg->stale_vel_s;
     self->gate0[DP_NAV_POS] = cfg->gate_pos_m;
     self->gate_rate[DP_NAV_POS] = cfg->gate_pos_rate_m_s;
     self->gate0[DP_NAV_HDG] = cfg->gate_hdg_rad;
@@ -433,6 +688,7 @@ NAV_COLD dp_status_t dp_nav_init(dp_nav_t *self, const dp_nav_cfg_t *cfg, const 
     self->model = model;
     self->dt_s = dt_s;
     self->mode = (uint8_t)cfg->mode;
+    self->n_vel = UINT32_MAX; /* no velocity sample yet */
     if (cfg->mode == DP_NAV_MODE_WAVE_FILTER) {
         nav_derive(self, cfg);
     }
@@ -515,6 +771,7 @@ NAV_NOINLINE static void init_kind(dp_nav_t *self, int k, const dp_nav_meas_t *m
         self->est.eta_hat[i] = (i == 2) ? dp_wrap_pi(meas->eta[2]) : meas->eta[i];
         self->est.xi[i][0] = DP_R(0.0);
         self->est.xi[i][1] = DP_R(0.0);
+        self->est.xi[i][2] = DP_R(0.0);
     }
     self->n[k] = 0u;
     self->lag_s[k] = lag[k];
@@ -564,6 +821,7 @@ NAV_COLD dp_status_t dp_nav_reset(dp_nav_t *self, const dp_nav_meas_t *meas)
     self->n[DP_NAV_HDG] = 0u;
     self->gate_hold[DP_NAV_POS] = DP_R(0.0); /* a new track has nothing to catch up with */
     self->gate_hold[DP_NAV_HDG] = DP_R(0.0);
+    self->n_vel = UINT32_MAX;
     init_flagged(self, meas);
     return DP_OK;
 }
@@ -690,6 +948,7 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
     uint32_t flags = 0u;
     uint32_t f;
     uint32_t used = 0u; /* bit k: a sample of kind k was used this period */
+    int vel_used = 0;   /* a velocity sample was used this period (D-NAV-14) */
     dp_vec3_t w = {DP_R(0.0), DP_R(0.0), DP_R(0.0)};
 
     if ((self == NULL) || (meas == NULL) || (tau_T == NULL) || (out == NULL) || (self->model == NULL) ||
@@ -714,54 +973,120 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
         dp_nav_peek(self, out);
         count_period(&self->n[DP_NAV_POS]);
         count_period(&self->n[DP_NAV_HDG]);
+        count_period(&self->n_vel);
         return both_init(self) ? DP_OK : DP_ERR_STATE;
     }
 
-    /* 2. innovations against y^ = eta^ + xi2 and the gates; n == 0: the reset's own sample again (skip) */
-    {
-        dp_vec3_t e;
-        int k;
-        /* y~ = y - (eta^ + xi2);  y~_psi = wrap(psi_m - (psi^ + xi2_psi)) */
-        e[0] = meas->eta[0] - (self->est.eta_hat[0] + self->est.xi[0][1]);
-        e[1] = meas->eta[1] - (self->est.eta_hat[1] + self->est.xi[1][1]);
-        e[2] = dp_wrap_pi(meas->eta[2] - (self->est.eta_hat[2] + self->est.xi[2][1]));
-        for (k = 0; k < 2; ++k) {
-            int use;
-            if (((f & kind_flag[k]) == 0u) || (self->n[k] == 0u)) {
-                continue;
-            }
-            use = gate_sample(self, k, (k == DP_NAV_POS) ? (e[0] * e[0] + e[1] * e[1]) : (e[2] * e[2]), &flags);
-            if (use != 0) {
-                /* w = h y~, h = min(n, n_corr_max) dt (h = dt for the sample that completes a re-acquisition,
-                 * and for a DOF with explicit, per-sample gains) */
-                const uint32_t n = (use == 2) ? 1u : self->n[k];
-                const dp_real_t h = (dp_real_t)((n < self->n_corr_max) ? n : self->n_corr_max) * self->dt_s;
-                int i;
-                for (i = (k == DP_NAV_POS) ? 0 : 2; i < ((k == DP_NAV_POS) ? 2 : 3); ++i) {
-                    w[i] = ((((uint32_t)self->explicit_bits >> (uint32_t)i) & 1u) != 0u) ? self->dt_s * e[i] : h * e[i];
-                }
-                used |= 1u << k;
-            }
-        }
-    }
-
-    /* 3.-5. correction, output and prediction on copies: a non-finite result is refused as a whole */
     {
         dp_nav_est_t x = self->est; /* corrected estimates at k */
         dp_nav_est_t p;             /* predicted estimates at k+1 */
         dp_vec3_t v;
         dp_vec3_t q;
         dp_vec3_t rhs;
+        dp_vec3_t e;
         dp_real_t c;
         dp_real_t s;
+        uint32_t aided = 0u; /* bit i: DOF i runs on the velocity-aided gains this period (D-NAV-14) */
         int i;
 
+        /* 2v. velocity aiding (D-NAV-14), first: the earth-frame innovation e_v = R(psi^) (nu_m - nu^) - v_wf
+         *     (yaw: r_m - r^ - v_wf), v_wf = vwc o (xi1, xi2) + xi3; gated (horizontal, yaw rate); an accepted part
+         *     corrects its DOFs' six states with L_v (nu += M^-1 R^T(psi^) (m o L_v_nu e_v), b += m o L_v_b e_v) */
+        if ((self->vel_bits != 0u) && ((f & DP_MEAS_VEL) != 0u)) {
+            uint32_t ok = 0u;
+            dp_real_t dn[2];
+            c = DP_COS(x.eta_hat[2]);
+            s = DP_SIN(x.eta_hat[2]);
+            dn[0] = meas->nu[0] - x.nu_hat[0];
+            dn[1] = meas->nu[1] - x.nu_hat[1];
+            e[0] = c * dn[0] - s * dn[1];
+            e[1] = s * dn[0] + c * dn[1];
+            e[2] = meas->nu[2] - x.nu_hat[2];
+            for (i = 0; i < DP_DOF; ++i) {
+                e[i] -= self->vwc[i][0] * x.xi[i][0] + self->vwc[i][1] * x.xi[i][1] + x.xi[i][2];
+            }
+            if (((self->vel_bits & 3u) != 0u) &&
+                (e[0] * e[0] + e[1] * e[1] <= self->gate_vel[0] * self->gate_vel[0])) {
+                ok |= self->vel_bits & 3u;
+            }
+            if (((self->vel_bits & 4u) != 0u) && (e[2] * e[2] <= self->gate_vel[1] * self->gate_vel[1])) {
+                ok |= 4u;
+            }
+            if (ok != (uint32_t)self->vel_bits) {
+                dp_count(&self->n_vel_rejected);
+                flags |= DP_NAV_FLAG_VEL_OUTLIER;
+            }
+            if (ok != 0u) {
+                dp_count(&self->n_vel_accepted);
+                vel_used = 1;
+                for (i = 0; i < DP_DOF; ++i) {
+                    const dp_real_t *L = self->Lv[i];
+                    const dp_real_t ei = (((ok >> (uint32_t)i) & 1u) != 0u) ? e[i] : DP_R(0.0);
+                    x.xi[i][0] += L[0] * ei;
+                    x.xi[i][1] += L[1] * ei;
+                    x.xi[i][2] += L[2] * ei;
+                    x.eta_hat[i] += L[3] * ei;
+                    x.b_hat[i] += L[5] * ei;
+                    v[i] = L[4] * ei;
+                }
+                q[0] = c * v[0] + s * v[1];
+                q[1] = -s * v[0] + c * v[1];
+                q[2] = v[2];
+                dp_mat3_mul_vec(v, self->model->Minv, q);
+                dp_vadd(x.nu_hat, x.nu_hat, v);
+                x.eta_hat[2] = dp_wrap_pi(x.eta_hat[2]);
+            }
+        }
+        if ((self->vel_bits != 0u) && (vel_used || ((dp_real_t)self->n_vel * self->dt_s <= self->stale_vel_s))) {
+            aided = self->vel_bits;
+            flags |= DP_NAV_FLAG_VEL_AIDED;
+        }
+
+        /* 2. innovations against y^ = eta^ + xi2 (after the velocity correction) and the gates; n == 0: the
+         *    reset's own sample again (skip) */
+        /* y~ = y - (eta^ + xi2);  y~_psi = wrap(psi_m - (psi^ + xi2_psi)) */
+        e[0] = meas->eta[0] - (x.eta_hat[0] + x.xi[0][1]);
+        e[1] = meas->eta[1] - (x.eta_hat[1] + x.xi[1][1]);
+        e[2] = dp_wrap_pi(meas->eta[2] - (x.eta_hat[2] + x.xi[2][1]));
+        {
+            int k;
+            for (k = 0; k < 2; ++k) {
+                int use;
+                if (((f & kind_flag[k]) == 0u) || (self->n[k] == 0u)) {
+                    continue;
+                }
+                use = gate_sample(self, k, (k == DP_NAV_POS) ? (e[0] * e[0] + e[1] * e[1]) : (e[2] * e[2]), &flags);
+                if (use != 0) {
+                    /* w = h y~, h = min(n, n_corr_max) dt (h = dt for the sample that completes a re-acquisition,
+                     * and for a DOF with explicit, per-sample gains); an aided DOF takes L_p e below */
+                    const uint32_t n = (use == 2) ? 1u : self->n[k];
+                    const dp_real_t h = (dp_real_t)((n < self->n_corr_max) ? n : self->n_corr_max) * self->dt_s;
+                    for (i = (k == DP_NAV_POS) ? 0 : 2; i < ((k == DP_NAV_POS) ? 2 : 3); ++i) {
+                        w[i] = ((((uint32_t)self->explicit_bits >> (uint32_t)i) & 1u) != 0u) ? self->dt_s * e[i] : h * e[i];
+                    }
+                    used |= 1u << k;
+                }
+            }
+        }
+
         /* 3. correction (Euler step h of the injection terms):
-         *    xi1 += K11 w,  xi2 += K12 w,  eta += K2 w,  b += K3 o w,  nu += M^-1 R^T(psi^) (K4 o w) */
+         *    xi1 += K11 w,  xi2 += K12 w,  eta += K2 w,  b += K3 o w,  nu += M^-1 R^T(psi^) (K4 o w);
+         *    an aided DOF instead (xi1, xi2, xi3, eta) += L_p y~, b += m o L_p_b y~, nu += ... (m o L_p_nu y~) */
         if (used != 0u) {
             c = DP_COS(x.eta_hat[2]);
             s = DP_SIN(x.eta_hat[2]);
             for (i = 0; i < DP_DOF; ++i) {
+                if ((((aided >> (uint32_t)i) & 1u) != 0u)) {
+                    const dp_real_t *L = self->Lp[i];
+                    const dp_real_t ei = (((used >> ((i < 2) ? 0u : 1u)) & 1u) != 0u) ? e[i] : DP_R(0.0);
+                    x.xi[i][0] += L[0] * ei;
+                    x.xi[i][1] += L[1] * ei;
+                    x.xi[i][2] += L[2] * ei;
+                    x.eta_hat[i] += L[3] * ei;
+                    x.b_hat[i] += L[5] * ei;
+                    v[i] = L[4] * ei;
+                    continue;
+                }
                 x.xi[i][0] += self->K11[i] * w[i];
                 x.xi[i][1] += self->K12[i] * w[i];
                 x.eta_hat[i] += self->K2[i] * w[i];
@@ -796,6 +1121,14 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
             const dp_real_t *ph = self->phi[i];
             p.xi[i][0] = ph[0] * x.xi[i][0] + ph[1] * x.xi[i][1];
             p.xi[i][1] = ph[2] * x.xi[i][0] + ph[3] * x.xi[i][1];
+            p.xi[i][2] = DP_R(0.0);
+            if ((((uint32_t)self->vel_bits >> (uint32_t)i) & 1u) != 0u) {
+                /* the wave drive of an aided DOF (D-NAV-14): exact step of the third state and its coupling */
+                const dp_real_t *vc = self->vcoup[i];
+                p.xi[i][0] += vc[0] * x.xi[i][2];
+                p.xi[i][1] += vc[1] * x.xi[i][2];
+                p.xi[i][2] = vc[2] * x.xi[i][2];
+            }
             p.b_hat[i] = self->beta[i] * x.b_hat[i];
         }
         if (!dp_all_finite(&p.eta_hat[0], sizeof(p) / sizeof(dp_real_t))) {
@@ -824,10 +1157,14 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
         self->n[DP_NAV_HDG] = 0u;
         self->lag_s[DP_NAV_HDG] = meas->hdg_lag_s;
     }
+    if (vel_used) {
+        self->n_vel = 0u;
+    }
     /* ages and staleness at k (before the period count advances) */
     nav_ages(self, out);
     out->flags |= flags;
     count_period(&self->n[DP_NAV_POS]);
     count_period(&self->n[DP_NAV_HDG]);
+    count_period(&self->n_vel);
     return DP_OK;
 }

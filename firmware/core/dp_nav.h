@@ -38,6 +38,24 @@
  * stable for every interval (between samples eta, nu, b integrate open loop); slower than the staleness limit the
  * kind is flagged stale and re-acquires, which the check does not cover (docs/nav.md).
  *
+ * Velocity aiding (bit i of vel_aid, D-NAV-14; off by default): a Doppler log or other velocity sensor (DP_MEAS_VEL,
+ * body axes, the hull's total velocity) is a second measurement of DOF i. Its wave model then carries a third state,
+ * the coloured drive of the wave motion, so that the wave velocity is a state combination:
+ *   xi1_dot = xi2,   xi2_dot = -w0^2 xi1 - 2 lam w0 xi2 + xi3,   xi3_dot = -a xi3            (a = vel_drive_rad_s)
+ *   y^_v = R^T(psi) (R(psi) nu + v_wf)  with  v_wf = -w0^2 xi1 - 2 lam w0 xi2 + xi3  (earth frame; yaw: r + v_wf,2)
+ * The velocity innovation, in the earth frame, e_v = R(psi^) (nu_m - nu^) - v_wf (yaw: r_m - r^ - v_wf,2), corrects
+ * the six states of each aided DOF with the per-sample gains L_v_*; while the velocity is fresh (an accepted sample
+ * no older than stale_vel_s) that DOF's position (heading) innovations use the per-sample gains L_p_* instead of
+ * its own, and the velocity correction comes first (the position innovation is taken after it). Both sets are
+ * Kalman gains at the sensors' rates (tools/nav_vel_design.py). The nu and b components are per unit mass (m o L,
+ * like K4, K3). When the velocity goes stale the DOF falls back to its own (passive or explicit) gains, and xi3
+ * decays as exp(-a t): the fallback loop is the unaided one, which the checks above cover. dp_nav_check proves
+ * the aided DOF's six-state error loop (xi1, xi2, xi3, eta, nu, b) stable for every constant position interval
+ * n = 1 .. min(DP_NAV_CHECK_N, ceil(stale_s / dt)), both with a velocity sample every period and with one at each
+ * position sample only. A velocity innovation beyond gate_vel_m_s (horizontal) or gate_vel_rad_s (yaw rate) is
+ * rejected (counted, DP_NAV_FLAG_VEL_OUTLIER); a DOF without its bit, and every DOF when vel_aid = 0, is exactly
+ * the estimator above (bit for bit: xi3 stays 0 and is never read).
+ *
  * Per call (dp_nav_step), in this order, all at sample k:
  *   1. refuse the call (state unchanged except one refusal counter) for a non-finite or out-of-range flagged
  *      sample, an out-of-order sample (older than the last accepted one of its kind) or a non-finite tau_T;
@@ -50,7 +68,8 @@
  *      (the estimate drifted in the gap) widens the gate by that innovation, |y~| of each accepted sample, until
  *      one falls inside gate_pos_m / gate_hdg_rad again (the catch-up gate, D-NAV-13): the estimate is brought
  *      to the returned reference, not locked out of it when the gate shrinks back to its age-0 size;
- *   3. correction with the accepted samples (the first sample of a kind initialises that kind instead);
+ *   3. correction with the accepted samples (the first sample of a kind initialises that kind instead); an
+ *      accepted velocity sample of an aided DOF corrects first, and the position innovation is taken after it;
  *   4. output (the corrected LF estimates the law uses at k);
  *   5. prediction to k+1 with tau_T (the force acting over the coming period), once position and heading are
  *      both initialised; a non-finite result is refused (state held, counted, DP_NAV_FLAG_UPD_REJECTED).
@@ -82,7 +101,7 @@ typedef enum {
 /** Bits of dp_ctrl_in_t.meas_flags / dp_nav_meas_t.flags: which fields hold a fresh sample this period. */
 #define DP_MEAS_POS (1u << 0) /**< eta[0..1]: position north, east, m */
 #define DP_MEAS_HDG (1u << 1) /**< eta[2]: heading, rad (any branch; wrapped internally) */
-#define DP_MEAS_VEL (1u << 2) /**< nu: body velocity; validated, then used only to initialise nu_hat (D-NAV-4) */
+#define DP_MEAS_VEL (1u << 2) /**< nu: body velocity; validated; initialises nu_hat (D-NAV-4) and is a measurement of the velocity-aided DOFs (D-NAV-14) */
 
 /** Index of the per-kind arrays of dp_nav_t. */
 #define DP_NAV_POS 0 /**< position (DP_MEAS_POS) */
@@ -95,6 +114,8 @@ typedef enum {
 #define DP_NAV_FLAG_INIT (1u << 3)          /**< position or heading not yet initialised: estimates not usable */
 #define DP_NAV_FLAG_REACQ (1u << 4)         /**< an in-gate sample was held back: re-acquiring (reacq_n) */
 #define DP_NAV_FLAG_UPD_REJECTED (1u << 5)  /**< the prediction gave a non-finite value: state held */
+#define DP_NAV_FLAG_VEL_AIDED (1u << 6)     /**< an aided DOF ran on the velocity-aided gains this period (D-NAV-14) */
+#define DP_NAV_FLAG_VEL_OUTLIER (1u << 7)   /**< a velocity sample (or its yaw rate) was rejected by its gate */
 
 /**
  * Estimator configuration. Every field is checked by dp_nav_check (in WAVE_FILTER mode; in MEASURED mode only
@@ -129,6 +150,26 @@ typedef struct {
     dp_vec3_t K11;             /**< explicit wave injection into xi1, 1/s, |.| <= 1e3 (finite in every DOF) */
     dp_vec3_t K12;             /**< explicit wave injection into xi2, 1/s, |.| <= 1e3 (finite in every DOF) */
     dp_vec3_t K2;              /**< explicit position injection, 1/s, in (0, 1e3] for an explicit DOF */
+    uint32_t vel_aid;          /**< bit i (i < 3): DOF i is aided by the velocity sensor (D-NAV-14); default 0 */
+    dp_vec3_t vel_drive_rad_s; /**< pole a of the wave drive xi3 of an aided DOF, rad/s, in [0.01, 100] */
+    /* per-sample gains of an aided DOF (all |.| <= 1e3, finite in every DOF): into xi1, xi2, xi3, eta (state per
+     * unit innovation), nu and b (per unit mass: nu += M^-1 R^T (m o L_nu e), b += m o L_b e) */
+    dp_vec3_t L_p_xi1;         /**< of a position (heading) innovation while aided, - */
+    dp_vec3_t L_p_xi2;         /**< -, as L_p_xi1 */
+    dp_vec3_t L_p_xi3;         /**< 1/s */
+    dp_vec3_t L_p_eta;         /**< - */
+    dp_vec3_t L_p_nu;          /**< 1/s */
+    dp_vec3_t L_p_b;           /**< 1/s^2 */
+    dp_vec3_t L_v_xi1;         /**< of a velocity innovation (earth frame; yaw: rate), s */
+    dp_vec3_t L_v_xi2;         /**< s */
+    dp_vec3_t L_v_xi3;         /**< - */
+    dp_vec3_t L_v_eta;         /**< s */
+    dp_vec3_t L_v_nu;          /**< - */
+    dp_vec3_t L_v_b;           /**< 1/s */
+    dp_real_t gate_vel_m_s;    /**< horizontal velocity innovation gate, m/s, in (0, 100] (default 1) */
+    dp_real_t gate_vel_rad_s;  /**< yaw-rate innovation gate, rad/s, in (0, 10] (default 0.05) */
+    dp_real_t stale_vel_s;     /**< age of the last accepted velocity sample above which aided DOFs fall back to
+                                    their own gains, s, in (0, 60] (default 1) */
 } dp_nav_cfg_t;
 
 /** One period's measurements. Only the fields whose flag is set are read. */
@@ -151,12 +192,13 @@ typedef struct {
     uint32_t flags;      /**< DP_NAV_FLAG_* */
 } dp_nav_out_t;
 
-/** The estimator's 15 states (contiguous, so that one finiteness test covers them). */
+/** The estimator's 18 states (contiguous, so that one finiteness test covers them). */
 typedef struct {
     dp_vec3_t eta_hat;          /**< LF pose [m, m, rad], psi in [-pi, pi) */
     dp_vec3_t nu_hat;           /**< LF body velocity [m/s, m/s, rad/s] */
     dp_vec3_t b_hat;            /**< earth-fixed bias [N, N, N m] */
-    dp_real_t xi[DP_DOF][2];    /**< wave states (xi1, xi2) per DOF; eta_wf = xi2 */
+    dp_real_t xi[DP_DOF][3];    /**< wave states (xi1, xi2, xi3) per DOF; eta_wf = xi2; xi3 (the wave drive) only
+                                     for a velocity-aided DOF, else 0 */
 } dp_nav_est_t;
 
 /**
@@ -182,17 +224,28 @@ typedef struct {
     uint32_t n[2];              /**< periods since the last accepted sample (saturating) */
     dp_real_t lag_s[2];         /**< latency of the last accepted sample */
     uint16_t run[2];            /**< consecutive in-gate samples while re-acquiring */
+    dp_real_t vcoup[DP_DOF][3]; /**< aided DOF: the wave drive's column of expm(A_w3 dt) (into xi1, xi2) and
+                                     exp(-a dt) */
+    dp_real_t vwc[DP_DOF][2];   /**< -w0^2, -2 lam w0: the wave velocity v_wf = vwc o (xi1, xi2) + xi3 */
+    dp_real_t Lp[DP_DOF][6];    /**< aided position gains (xi1, xi2, xi3, eta, m o L_p_nu, m o L_p_b) */
+    dp_real_t Lv[DP_DOF][6];    /**< velocity gains (xi1, xi2, xi3, eta, m o L_v_nu, m o L_v_b) */
+    dp_real_t gate_vel[2];      /**< gate_vel_m_s, gate_vel_rad_s */
+    dp_real_t stale_vel_s;
+    uint32_t n_vel;             /**< periods since the last accepted velocity sample (UINT32_MAX: none yet) */
     dp_real_t gate_hold[2];     /**< catch-up gate (step 2): |y~| of the last accepted sample while a re-acquisition
                                      beyond the age-0 gate is being caught up, else 0; m (position), rad (heading) */
     uint8_t status_bits;        /**< internal: bit k kind k initialised, bit 2 + k kind k locked (not re-acquiring) */
     uint8_t mode;               /**< dp_nav_mode_t of the configuration */
     uint8_t explicit_bits;      /**< explicit_gains of the configuration: those DOFs inject with h = dt */
+    uint8_t vel_bits;           /**< vel_aid of the configuration */
     /* counters (saturating) */
     uint32_t n_accepted[2];     /**< samples used per kind (including the initialising one) */
     uint32_t n_rejected[2];     /**< samples rejected by the gate per kind */
     uint32_t n_refused_naninf;  /**< calls refused: non-finite flagged sample or tau_T */
     uint32_t n_refused_range;   /**< calls refused: out-of-range, too old (lag) or out-of-order sample */
     uint32_t n_upd_rejected;    /**< predictions refused (non-finite result): state held */
+    uint32_t n_vel_accepted;    /**< velocity samples used by an aided DOF */
+    uint32_t n_vel_rejected;    /**< velocity samples with a part rejected by its gate */
 } dp_nav_t;
 
 /**

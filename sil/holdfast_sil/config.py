@@ -36,7 +36,7 @@ OPTIONAL = {"nav", "conseq"}
 VESSEL_KEY = "vessel"
 #: integer (non-real) fields
 INTS = {"alloc_enable", "ads.enable", "alloc.n_thr", "alloc.max_iter", "alloc.thr.n_sectors", "nav.reacq_n",
-        "nav.explicit_gains", "conseq.enable", "conseq.n_iter", "conseq.iter_case"}
+        "nav.explicit_gains", "nav.vel_aid", "conseq.enable", "conseq.n_iter", "conseq.iter_case"}
 
 
 class ConfigError(ValueError):

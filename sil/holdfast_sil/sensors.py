@@ -20,7 +20,7 @@ Gyrocompass: psi_meas = wrap(psi + w + b), w ~ N(0, noise_deg^2), b Gauss-Markov
     wrapped to [-pi, pi); frozen and invalid windows as for the GNSS. All windows are half-open [t0, t1) in the
     sample time; where they overlap, dropout wins over invalid over frozen.
 Velocity sensor (off by default): nu_meas = nu + w, w ~ N(0, diag(noise_m_s^2, noise_m_s^2, noise_deg_s^2)),
-    body axes (a Doppler log plus rate gyro).
+    body axes (a Doppler log plus rate gyro); dropouts as for the GNSS (a log that loses bottom lock).
 
 Before t = 0 the ship waits for DP at its initial state, so the first samples (t_s < 0, back to one latency
 plus one period) measure the initial LF pose plus the wave motion at t_s: at engage every sensor has delivered.
@@ -99,6 +99,7 @@ class VelCfg:
     latency_s: float = 0.0
     noise_m_s: float = 0.02
     noise_deg_s: float = 0.01
+    dropouts: list[tuple[float, float]] = field(default_factory=list)
 
 
 @dataclass
@@ -115,7 +116,7 @@ class SensorsCfg:
 _GNSS_KEYS = {"rate_hz", "latency_s", "noise_m", "bias_sigma_m", "bias_tau_s", "dropouts", "jumps", "frozen",
               "invalid"}
 _GYRO_KEYS = {"rate_hz", "latency_s", "noise_deg", "bias_sigma_deg", "bias_tau_s", "frozen", "invalid"}
-_VEL_KEYS = {"enabled", "rate_hz", "latency_s", "noise_m_s", "noise_deg_s"}
+_VEL_KEYS = {"enabled", "rate_hz", "latency_s", "noise_m_s", "noise_deg_s", "dropouts"}
 
 
 def _sub(spec: Mapping[str, Any], key: str, known: set[str]) -> dict[str, Any]:
@@ -201,7 +202,8 @@ def sensors_from(spec: Mapping[str, Any] | None) -> SensorsCfg:
     rate, lat = _rate_latency(v, "vel", dv)
     vel = VelCfg(enabled=en, rate_hz=rate, latency_s=lat,
                  noise_m_s=_num(v.get("noise_m_s", dv.noise_m_s), "vel.noise_m_s", 0.0, 10.0),
-                 noise_deg_s=_num(v.get("noise_deg_s", dv.noise_deg_s), "vel.noise_deg_s", 0.0, 90.0))
+                 noise_deg_s=_num(v.get("noise_deg_s", dv.noise_deg_s), "vel.noise_deg_s", 0.0, 90.0),
+                 dropouts=_windows(v, "vel.dropouts"))
     return SensorsCfg(ideal=ideal, gnss=gnss, gyro=gyro, vel=vel)
 
 
@@ -352,6 +354,9 @@ class Sensors:
             ch.push(k_sample, t_s, wrap_pi(eta[2] + self._y_bias[i] + self._y_white[i]),
                     frozen=self._inside(t_s, y.frozen), invalid=self._inside(t_s, y.invalid))
         else:
+            if self._inside(t_s, self.cfg.vel.dropouts):
+                ch.n_dropped += 1
+                return
             w3 = self._v_white[i]
             ch.push(k_sample, t_s, (nu[0] + w3[0], nu[1] + w3[1], nu[2] + w3[2]))
 
@@ -390,7 +395,7 @@ class Sensors:
                "gyro_samples": self.gyro.n_samples, "gyro_delivered": self.gyro.n_delivered,
                "gyro_frozen": self.gyro.n_frozen, "gyro_invalid": self.gyro.n_invalid}
         if self.vel is not None:
-            out.update(vel_samples=self.vel.n_samples, vel_delivered=self.vel.n_delivered)
+            out.update(vel_samples=self.vel.n_samples, vel_delivered=self.vel.n_delivered, vel_dropped=self.vel.n_dropped)
         return out
 
 
