@@ -11,8 +11,8 @@ state, the coloured drive of the wave motion, so that the wave velocity is a sta
 gains L_p_* (position or heading innovation) and L_v_* (velocity innovation) correct the six states
 (xi1, xi2, xi3, eta, nu, b). This tool designs those gains for the scenario:
 
-- the world of each DOF is tools/nav_bound.py's fit (its ideal-sensor run at --fit-seed: the load per unit mass as
-  a Gauss-Markov process, the wave motion's std, the damping), with two changes: the wave model is driven by the
+- the world of each DOF is tools/nav_bound.py's fit (its ideal-sensor run at --fit-seed, with the aiding off: the
+  load per unit mass as a Gauss-Markov process, the wave motion's std, the damping), with two changes: the wave model is driven by the
   coloured state xi3' = -a xi3 + w (a = --drive x omega0), scaled so that the wave motion has the fitted std; and
   the load's correlation time is --T-b, which is also the DOF's bias time T_b_s (dp_nav's b leaks with it);
 - the measurements are the scenario's sensors: position (or heading) every n_p periods with its noise, the
@@ -117,6 +117,12 @@ def periodic_gains(F: np.ndarray, Q: np.ndarray, Cp: np.ndarray, Rp: float, n_p:
     return np.mean(Kp, axis=0), np.mean(Kv, axis=0)
 
 
+def fit(name: str, seed: int | None, sets: dict[str, Any] | None = None) -> dict[str, Any]:
+    """nav_bound's fit of the scenario's world, with the aiding off in its ideal-sensor run (so that the fit, and the
+    design, do not depend on the gains the scenario file carries)."""
+    return nb.fit_world(name, seed, {**(sets or {}), "config.nav.vel_aid": 0})
+
+
 def design(world: dict[str, Any], scn: scnmod.Scenario, dofs: tuple[int, ...], T_b: float | tuple[float, ...],
            drive: float) -> dict[str, Any]:
     """`config.nav.*` overrides that aid the DOFs with the design (the other DOFs keep theirs)."""
@@ -175,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         if not (math.isfinite(v) and v > 0.0):
             ap.error(f"{name} {v}: a positive number")
     sets = nb.parse_sets(ap, a.sets)
-    world = nb.fit_world_cli(ap, a.scenario, a.fit_seed, sets)
+    world = nb.fit_world_cli(ap, a.scenario, a.fit_seed, {**sets, "config.nav.vel_aid": 0})
     scn = scnmod.load_scenario(a.scenario, {**sets, **({"seed": a.fit_seed} if a.fit_seed is not None else {})})
     over = design(world, scn, tuple(int(c) for c in a.dofs), tb, a.drive)
     print(f"velocity-aided design: {world['scenario']} (fit at seed {world['seed']}), DOFs {a.dofs}, T_b "

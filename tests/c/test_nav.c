@@ -77,6 +77,26 @@ static void cfg_from_vec(dp_nav_cfg_t *c, const vec_t *v)
     tu_set3(c->K11, vec_param(v, "K11", &n));
     tu_set3(c->K12, vec_param(v, "K12", &n));
     tu_set3(c->K2, vec_param(v, "K2", &n));
+    if (vec_param(v, "vel_aid", &n) != NULL) {
+        /* velocity aiding (D-NAV-14): nav_vel.txt */
+        c->vel_aid = (uint32_t)vec_param1(v, "vel_aid");
+        tu_set3(c->vel_drive_rad_s, vec_param(v, "vel_drive_rad_s", &n));
+        tu_set3(c->L_p_xi1, vec_param(v, "L_p_xi1", &n));
+        tu_set3(c->L_p_xi2, vec_param(v, "L_p_xi2", &n));
+        tu_set3(c->L_p_xi3, vec_param(v, "L_p_xi3", &n));
+        tu_set3(c->L_p_eta, vec_param(v, "L_p_eta", &n));
+        tu_set3(c->L_p_nu, vec_param(v, "L_p_nu", &n));
+        tu_set3(c->L_p_b, vec_param(v, "L_p_b", &n));
+        tu_set3(c->L_v_xi1, vec_param(v, "L_v_xi1", &n));
+        tu_set3(c->L_v_xi2, vec_param(v, "L_v_xi2", &n));
+        tu_set3(c->L_v_xi3, vec_param(v, "L_v_xi3", &n));
+        tu_set3(c->L_v_eta, vec_param(v, "L_v_eta", &n));
+        tu_set3(c->L_v_nu, vec_param(v, "L_v_nu", &n));
+        tu_set3(c->L_v_b, vec_param(v, "L_v_b", &n));
+        c->gate_vel_m_s = (dp_real_t)vec_param1(v, "gate_vel_m_s");
+        c->gate_vel_rad_s = (dp_real_t)vec_param1(v, "gate_vel_rad_s");
+        c->stale_vel_s = (dp_real_t)vec_param1(v, "stale_vel_s");
+    }
 }
 
 static double wrapd(double x)
@@ -138,10 +158,17 @@ static void run_sequence(const char *path)
         tu_set3(m.eta, row + vec_col_req(&vec, "y0"));
         m.pos_lag_s = (dp_real_t)row[vec_col_req(&vec, "pos_lag")];
         m.hdg_lag_s = (dp_real_t)row[vec_col_req(&vec, "hdg_lag")];
+        if (vec_col(&vec, "nu0") >= 0) {
+            tu_set3(m.nu, row + vec_col(&vec, "nu0"));
+        }
         tu_set3(tau, row + vec_col_req(&vec, "tau_T0"));
         st = dp_nav_step(&nav, &m, tau, &out);
         assert_int_equal((int)st, (int)row[vec_col_req(&vec, "status")]);
         assert_int_equal(out.flags, (uint32_t)row[vec_col_req(&vec, "out_flags")]);
+        if (vec_col(&vec, "n_vel_acc") >= 0) {
+            assert_int_equal(nav.n_vel_accepted, (uint32_t)row[vec_col(&vec, "n_vel_acc")]);
+            assert_int_equal(nav.n_vel_rejected, (uint32_t)row[vec_col(&vec, "n_vel_rej")]);
+        }
         {
             const uint32_t got[6] = {nav.n_accepted[DP_NAV_POS], nav.n_rejected[DP_NAV_POS], nav.n_accepted[DP_NAV_HDG],
                                      nav.n_rejected[DP_NAV_HDG], nav.n_refused_naninf, nav.n_refused_range};
@@ -200,6 +227,15 @@ static void test_nav_vectors_catchup(void **state)
     run_sequence("tests/vectors/nav_catchup.txt");
 }
 
+/* Velocity aiding (D-NAV-14) in all three DOFs with a 5 Hz Doppler log and rate gyro: a 3 m/s spike rejected, a
+ * 10 s log dropout (the aided DOFs fall back to their own gains after stale_vel_s), a NaN sample refused, a yaw-rate
+ * spike whose part alone is rejected; with the GNSS and gyro events of nav_seq.txt. */
+static void test_nav_vectors_vel(void **state)
+{
+    (void)state;
+    run_sequence("tests/vectors/nav_vel.txt");
+}
+
 /* ---- configuration ----------------------------------------------------------------------------------------- */
 
 /* In the configuration tests: one field of base set to value, and both the check and init return want (the
@@ -211,6 +247,76 @@ static void test_nav_vectors_catchup(void **state)
         assert_int_equal(dp_nav_check(&c, &m, dt), (want));                                                         \
         assert_int_equal(dp_nav_init(&nav, &c, &m, dt), (want));                                                    \
     } while (0)
+
+/* The velocity-aiding fields (D-NAV-14): read only with vel_aid != 0; each out of its range, non-finite, or a design
+ * whose six-state loop is unstable, refused; a NaN velocity sample refused with the state unchanged but its
+ * counter. */
+static void test_nav_check_vel(void **state)
+{
+    dp_model_t m;
+    dp_nav_cfg_t base;
+    dp_nav_cfg_t c;
+    dp_nav_t nav;
+    const dp_real_t dt = DP_R(0.1);
+    (void)state;
+    assert_int_equal(vec_load(&vec, "tests/vectors/nav_vel.txt"), 0);
+    paper_model(&m);
+    cfg_from_vec(&base, &vec);
+    assert_int_equal(dp_nav_check(&base, &m, dt), DP_OK);
+    /* not read without vel_aid */
+    c = base;
+    c.vel_aid = 0u;
+    c.gate_vel_m_s = DP_R(-1.0);
+    c.L_v_nu[0] = DP_R(1.0e9);
+    assert_int_equal(dp_nav_check(&c, &m, dt), DP_OK);
+    BAD(vel_aid, 8u, DP_ERR_INVAL);
+    BAD(gate_vel_m_s, DP_R(0.0), DP_ERR_INVAL);
+    BAD(gate_vel_m_s, DP_R(101.0), DP_ERR_INVAL);
+    BAD(gate_vel_rad_s, DP_R(0.0), DP_ERR_INVAL);
+    BAD(stale_vel_s, DP_R(61.0), DP_ERR_INVAL);
+    BAD(stale_vel_s, (dp_real_t)NAN, DP_ERR_NANINF);
+    BAD(vel_drive_rad_s[1], DP_R(0.001), DP_ERR_INVAL);
+    BAD(L_p_eta[2], (dp_real_t)NAN, DP_ERR_NANINF);
+    BAD(L_v_xi3[0], DP_R(2.0e3), DP_ERR_INVAL);
+    /* unstable: a velocity gain into nu above 2 overshoots every sample (1 - L_v_nu < -1) */
+    BAD(L_v_nu[0], DP_R(2.5), DP_ERR_INVAL);
+    /* unstable: the position gain into eta negative (the position loop runs away) */
+    BAD(L_p_eta[1], DP_R(-0.5), DP_ERR_INVAL);
+    /* a NaN velocity sample: refused, the state unchanged but the refusal counter */
+    {
+        dp_nav_meas_t meas;
+        dp_nav_out_t out;
+        dp_nav_t before;
+        const dp_vec3_t tau = {DP_R(0.0), DP_R(0.0), DP_R(0.0)};
+        int k;
+        assert_int_equal(dp_nav_init(&nav, &base, &m, dt), DP_OK);
+        memset(&meas, 0, sizeof(meas));
+        meas.flags = DP_MEAS_POS | DP_MEAS_HDG | DP_MEAS_VEL;
+        meas.eta[0] = DP_R(1.0);
+        meas.nu[0] = DP_R(0.1);
+        for (k = 0; k < 20; ++k) {
+            assert_int_equal(dp_nav_step(&nav, &meas, tau, &out), DP_OK);
+        }
+        assert_true((out.flags & DP_NAV_FLAG_VEL_AIDED) != 0u);
+        assert_true(nav.n_vel_accepted > 0u);
+        before = nav;
+        meas.nu[1] = (dp_real_t)NAN;
+        assert_int_equal(dp_nav_step(&nav, &meas, tau, &out), DP_ERR_NANINF);
+        assert_int_equal(nav.n_refused_naninf, before.n_refused_naninf + 1u);
+        nav.n_refused_naninf = before.n_refused_naninf;
+        assert_memory_equal(&nav, &before, sizeof(nav));
+        /* the log stops: the aided gains hold for stale_vel_s, then the DOFs fall back */
+        meas.flags = DP_MEAS_POS | DP_MEAS_HDG;
+        for (k = 0; k < 10; ++k) {
+            assert_int_equal(dp_nav_step(&nav, &meas, tau, &out), DP_OK);
+        }
+        assert_true((out.flags & DP_NAV_FLAG_VEL_AIDED) != 0u);
+        for (k = 0; k < 2; ++k) {
+            assert_int_equal(dp_nav_step(&nav, &meas, tau, &out), DP_OK);
+        }
+        assert_true((out.flags & DP_NAV_FLAG_VEL_AIDED) == 0u);
+    }
+}
 
 static void test_nav_check(void **state)
 {
@@ -741,6 +847,8 @@ int main(void)
         cmocka_unit_test(test_nav_vectors_gen),
         cmocka_unit_test(test_nav_vectors_explicit),
         cmocka_unit_test(test_nav_vectors_catchup),
+        cmocka_unit_test(test_nav_vectors_vel),
+        cmocka_unit_test(test_nav_check_vel),
         cmocka_unit_test(test_nav_check),
         cmocka_unit_test(test_nav_check_explicit),
         cmocka_unit_test(test_nav_outlier_rejected),

@@ -334,7 +334,7 @@ def test_nav_catchup_sequence_locks_out_an_estimator_without_the_catch_up_gate()
     assert int(rows[-1, cols["n_pos_rej"]]) == 0 and int(rows[-1, cols["out_flags"]]) == 0
 
 
-@pytest.mark.parametrize("name", ["nav_seq.txt", "nav_gen.txt", "nav_explicit.txt", "nav_catchup.txt"])
+@pytest.mark.parametrize("name", ["nav_seq.txt", "nav_gen.txt", "nav_explicit.txt", "nav_catchup.txt", "nav_vel.txt"])
 def test_nav_vectors(core: ModuleType, name: str) -> None:
     """Free run of dp_nav_step over the reference sequence: status, flags and counters equal; estimates within
     1e-9 (double) / 2e-4 (positions, bias) and 1e-3 (velocities) (float) of each quantity's scale, as test_nav.c."""
@@ -350,6 +350,12 @@ def test_nav_vectors(core: ModuleType, name: str) -> None:
               "stale_hdg_s", "corr_dt_max_s", "lag_max_s"):
         setattr(cfg, k, float(p[k][0]))
     cfg.reacq_n = int(p["reacq_n"][0])
+    if "vel_aid" in p:  # velocity aiding (D-NAV-14): nav_vel.txt
+        cfg.vel_aid = int(p["vel_aid"][0])
+        for k in ["vel_drive_rad_s"] + [f"L_{a}_{q}" for a in "pv" for q in ("xi1", "xi2", "xi3", "eta", "nu", "b")]:
+            setattr(cfg, k, [float(v) for v in p[k]])
+        for k in ("gate_vel_m_s", "gate_vel_rad_s", "stale_vel_s"):
+            setattr(cfg, k, float(p[k][0]))
     nav = ffi.new("dp_nav_t *")
     assert lib.dp_nav_init(nav, cfg, m, float(p["dt"][0])) == lib.DP_OK
     scale = {n: np.maximum(np.abs(rows[:, c[n + "0"]:c[n + "0"] + 3]).max(axis=0), 1.0) for n in NAV_EST}
@@ -362,9 +368,13 @@ def test_nav_vectors(core: ModuleType, name: str) -> None:
         meas.eta = [float(row[c["y0"] + i]) for i in range(3)]
         meas.pos_lag_s = float(row[c["pos_lag"]])
         meas.hdg_lag_s = float(row[c["hdg_lag"]])
+        if "nu0" in c:
+            meas.nu = v3(row, c, "nu")
         st = lib.dp_nav_step(nav, meas, vec(core, v3(row, c, "tau_T")), out)
         assert st == int(row[c["status"]]), k
         assert out.flags == int(row[c["out_flags"]]), k
+        if "n_vel_acc" in c:
+            assert (nav.n_vel_accepted, nav.n_vel_rejected) == (int(row[c["n_vel_acc"]]), int(row[c["n_vel_rej"]])), k
         for col, (field_name, idx) in NAV_CNT.items():
             got = getattr(nav, field_name) if idx is None else getattr(nav, field_name)[idx]
             assert got == int(row[c[col]]), (k, col)

@@ -31,6 +31,7 @@ reference = importlib.import_module("reference")
 
 MEAS_POS, MEAS_HDG, MEAS_VEL = 1, 2, 4
 FLAG_POS_STALE, FLAG_HDG_STALE, FLAG_OUTLIER, FLAG_INIT, FLAG_REACQ, FLAG_UPD_REJECTED = 1, 2, 4, 8, 16, 32
+FLAG_VEL_AIDED, FLAG_VEL_OUTLIER = 64, 128
 OK, ERR_NANINF, ERR_RANGE, ERR_STATE = 0, -2, -3, -6
 
 M_PAPER = reference.M_PAPER
@@ -50,6 +51,16 @@ DEFAULT = {
 EXPLICIT_YAW = {"explicit_gains": 4, "K11": [0.0, 0.0, -4.754], "K12": [0.0, 0.0, 1.623], "K2": [0.0, 0.0, 3.008],
                 "k3": [0.003, 0.003, 0.1101], "k4": [0.1, 0.1, 0.8492], "T_b_s": [1000.0, 1000.0, 20.0]}
 
+#: velocity aiding in all three DOFs (D-NAV-14): the gains of scenarios/seagoing-hs25-est-dvl.toml (tools/nav_vel_design.py
+#: on that scenario, T_b 1000 / 1000 / 200 s), the fifth vector file's
+VEL_AIDED = {"vel_aid": 7, "vel_drive_rad_s": [1.3854, 1.3854, 1.3854], "T_b_s": [1000.0, 1000.0, 200.0], "L_p_xi1":
+             [0.00932983, 0.00146151, -0.0174293], "L_p_xi2": [0.0082906, 0.00113211, 0.0226345], "L_p_xi3":
+             [0.00152517, -0.000362885, 0.0108365], "L_p_eta": [0.0776352, 0.0503925, 0.0344804], "L_p_nu":
+             [0.00500336, 0.00231232, 0.00630429], "L_p_b": [0.000189799, 7.0901e-05, 0.000585417], "L_v_xi1":
+             [-0.569156, -0.544302, -0.654001], "L_v_xi2": [-0.0601639, -0.0862013, -0.187519], "L_v_xi3": [0.665546,
+             0.518164, 0.56773], "L_v_eta": [0.159028, 0.200966, 0.286228], "L_v_nu": [0.0217146, 0.0319026,
+             0.0649313], "L_v_b": [0.00147393, 0.00251935, 0.00731594], "gate_vel_m_s": 1.0, "gate_vel_rad_s": 0.05,
+             "stale_vel_s": 1.05}
 
 def f32(x):
     return reference.f32(x)
@@ -85,7 +96,7 @@ class Nav:
     eta: np.ndarray = field(default_factory=lambda: np.zeros(3))
     nu: np.ndarray = field(default_factory=lambda: np.zeros(3))
     b: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    xi: np.ndarray = field(default_factory=lambda: np.zeros((3, 2)))
+    xi: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))   # xi1, xi2 and the wave drive xi3 (D-NAV-14)
     pos_n: int = 0
     hdg_n: int = 0
     pos_lag: float = 0.0
@@ -98,7 +109,9 @@ class Nav:
     hdg_init: bool = False
     pos_lock: bool = False
     hdg_lock: bool = False
-    n: dict = field(default_factory=lambda: dict(pos_acc=0, pos_rej=0, hdg_acc=0, hdg_rej=0, ref_nan=0, ref_rng=0))
+    vel_n: int = -1         # periods since the last velocity sample used (-1: none yet)
+    n: dict = field(default_factory=lambda: dict(pos_acc=0, pos_rej=0, hdg_acc=0, hdg_rej=0, ref_nan=0, ref_rng=0,
+                                                 vel_acc=0, vel_rej=0))
 
     def __post_init__(self) -> None:
         c = self.cfg
@@ -120,6 +133,24 @@ class Nav:
         self.K4 = m * np.asarray(c["k4"], dtype=float)
         self.beta = np.exp(-self.dt / np.asarray(c["T_b_s"], dtype=float))
         self.n_corr = int(round(c["corr_dt_max_s"] / self.dt))
+        # velocity aiding (D-NAV-14): an aided DOF's wave block is the 3 x 3 exp(A_w3 dt) with the drive state xi3,
+        # here by the series (independent of dp_nav.c's closed form); its gains per sample, nu and b per unit mass
+        self.vel = int(c.get("vel_aid", 0))
+        self.phi3 = []
+        self.Lp = np.zeros((3, 6))
+        self.Lv = np.zeros((3, 6))
+        self.vwc = np.zeros((3, 3))
+        for i in range(3):
+            if self.vel >> i & 1:
+                a = float(c["vel_drive_rad_s"][i])
+                A3 = np.array([[0.0, 1.0, 0.0], [-w0[i] ** 2, -2.0 * lam[i] * w0[i], 1.0], [0.0, 0.0, -a]])
+                self.phi3.append(expm(A3, self.dt))
+                self.vwc[i] = (-w0[i] ** 2, -2.0 * lam[i] * w0[i], 1.0)
+                for k, L in (("p", self.Lp), ("v", self.Lv)):
+                    L[i] = [float(c[f"L_{k}_{q}"][i]) for q in ("xi1", "xi2", "xi3", "eta", "nu", "b")]
+                    L[i, 4:6] *= m[i]
+            else:
+                self.phi3.append(None)
 
     # ---- bookkeeping ----
     def age(self, kind: str) -> float:
@@ -236,13 +267,45 @@ class Nav:
         fo = [0]
         w = np.zeros(3)
         use_pos = use_hdg = 0
+        et, nv, b, xi = self.eta.copy(), self.nu.copy(), self.b.copy(), self.xi.copy()
+        # velocity aiding first (D-NAV-14): e_v = R(psi^) (nu_m - nu^) - v_wf (yaw: r_m - r^ - v_wf), gated
+        vel_used = False
+        if self.vel and flags & MEAS_VEL:
+            R = reference.rot(et[2])
+            ev = np.zeros(3)
+            ev[0:2] = (R @ (np.asarray(nu, dtype=float) - nv))[0:2]
+            ev[2] = float(nu[2]) - nv[2]
+            ev -= np.sum(self.vwc * xi, axis=1)
+            ok = 0
+            if self.vel & 3 and ev[0] ** 2 + ev[1] ** 2 <= self.cfg["gate_vel_m_s"] ** 2:
+                ok |= self.vel & 3
+            if self.vel & 4 and ev[2] ** 2 <= self.cfg["gate_vel_rad_s"] ** 2:
+                ok |= 4
+            if ok != self.vel:
+                self.n["vel_rej"] += 1
+                fo[0] |= FLAG_VEL_OUTLIER
+            if ok:
+                self.n["vel_acc"] += 1
+                vel_used = True
+                g = np.array([ev[i] if ok >> i & 1 else 0.0 for i in range(3)])
+                xi += self.Lv[:, 0:3] * g[:, None]
+                et += self.Lv[:, 3] * g
+                b += self.Lv[:, 5] * g
+                nv = nv + self.Minv @ (R.T @ (self.Lv[:, 4] * g))
+                et[2] = wrap(et[2])
+        aided = 0
+        if self.vel and (vel_used or (0 <= self.vel_n and self.vel_n * self.dt <= self.cfg["stale_vel_s"])):
+            aided = self.vel
+            fo[0] |= FLAG_VEL_AIDED
+        e = np.zeros(2)
+        e2 = 0.0
         if flags & MEAS_POS and self.pos_n > 0:
-            e = eta[0:2] - (self.eta[0:2] + self.xi[0:2, 1])
+            e = eta[0:2] - (et[0:2] + xi[0:2, 1])
             use_pos = self._gate("pos", float(e @ e), fo)
             if use_pos:
                 w[0:2] = min(1 if use_pos == 2 else self.pos_n, self.n_corr) * self.dt * e
         if flags & MEAS_HDG and self.hdg_n > 0:
-            e2 = wrap(eta[2] - (self.eta[2] + self.xi[2, 1]))
+            e2 = wrap(eta[2] - (et[2] + xi[2, 1]))
             use_hdg = self._gate("hdg", e2 * e2, fo)
             if use_hdg:
                 w[2] = min(1 if use_hdg == 2 else self.hdg_n, self.n_corr) * self.dt * e2
@@ -250,15 +313,20 @@ class Nav:
         for i in range(3):
             if self.explicit >> i & 1 and (use_pos if i < 2 else use_hdg):
                 w[i] = self.dt * (e[i] if i < 2 else e2)
-        et, nv, b, xi = self.eta.copy(), self.nu.copy(), self.b.copy(), self.xi.copy()
         if use_pos or use_hdg:
             R = reference.rot(et[2])
-            xi[:, 0] += self.K11 * w
-            xi[:, 1] += self.K12 * w
-            et += self.K2 * w
-            b += self.K3 * w
-            # nu += M^-1 R^T(psi^) K4 w
-            nv = nv + self.Minv @ (R.T @ (self.K4 * w))
+            # an aided DOF takes L_p y~ (per sample), the others the injection of step 3
+            y = np.array([e[0] if use_pos else 0.0, e[1] if use_pos else 0.0, e2 if use_hdg else 0.0])
+            ad = np.array([aided >> i & 1 for i in range(3)], dtype=bool)
+            w = np.where(ad, 0.0, w)
+            ya = np.where(ad, y, 0.0)
+            xi[:, 0] += self.K11 * w + self.Lp[:, 0] * ya
+            xi[:, 1] += self.K12 * w + self.Lp[:, 1] * ya
+            xi[:, 2] += self.Lp[:, 2] * ya
+            et += self.K2 * w + self.Lp[:, 3] * ya
+            b += self.K3 * w + self.Lp[:, 5] * ya
+            # nu += M^-1 R^T(psi^) (K4 w + m L_p_nu y~)
+            nv = nv + self.Minv @ (R.T @ (self.K4 * w + self.Lp[:, 4] * ya))
             et[2] = wrap(et[2])
         out = dict(eta_hat=et.copy(), nu_hat=nv.copy(), eta_wf=xi[:, 1].copy(), b_hat=b.copy())
         R = reference.rot(et[2])
@@ -267,13 +335,19 @@ class Nav:
         et_n = et + self.dt * (R @ nv)
         et_n[2] = wrap(et_n[2])
         for i in range(3):
-            xi[i] = self.phi[i] @ xi[i]
+            if self.phi3[i] is None:
+                xi[i, 0:2] = self.phi[i] @ xi[i, 0:2]
+                xi[i, 2] = 0.0
+            else:
+                xi[i] = self.phi3[i] @ xi[i]
         b = self.beta * b
         self.eta, self.nu, self.b, self.xi = et_n, nv_n, b, xi
         if use_pos:
             self.pos_n, self.pos_lag = 0, pos_lag
         if use_hdg:
             self.hdg_n, self.hdg_lag = 0, hdg_lag
+        if vel_used:
+            self.vel_n = 0
         out["pos_age"], out["hdg_age"] = self.age("pos"), self.age("hdg")
         f = fo[0]
         if out["pos_age"] > self.cfg["stale_pos_s"]:
@@ -283,6 +357,8 @@ class Nav:
         out["flags"] = f
         self.pos_n += 1
         self.hdg_n += 1
+        if self.vel_n >= 0:
+            self.vel_n += 1
         return OK, out
 
 
@@ -365,32 +441,46 @@ def analyse(cfg: dict | None = None, dt: float = 0.1) -> dict:
 # vector files
 # ------------------------------------------------------------------------------------------------------------------
 IN_COLS = ["flags", "y0", "y1", "y2", "pos_lag", "hdg_lag", "tau_T0", "tau_T1", "tau_T2"]
+VEL_COLS = reference.v3("nu") + ["n_vel_acc", "n_vel_rej"]
 OUT_COLS = (["status"] + reference.v3("eta_hat") + reference.v3("nu_hat") + reference.v3("eta_wf")
             + reference.v3("b_hat") + ["pos_age", "hdg_age", "out_flags", "n_pos_acc", "n_pos_rej", "n_hdg_acc",
                                        "n_hdg_rej", "n_ref_nan", "n_ref_rng"])
 
 
-def truth(t: np.ndarray, psi0: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """A slowly moving LF pose plus first-order wave motion (a few components near 0.7 rad/s)."""
+def truth(t: np.ndarray, psi0: float, seed: int, rates: bool = False):
+    """A slowly moving LF pose plus first-order wave motion (a few components near 0.7 rad/s); with rates, also
+    the hull's total body velocity [u, v, r] (what a Doppler log and a rate gyro measure)."""
     rng = np.random.default_rng(seed)
     lf = np.stack([10.0 + 2.0 * np.sin(0.01 * t), -5.0 + 1.5 * np.sin(0.013 * t + 1.0), psi0 + 0.02 * t], axis=1)
+    dlf = np.stack([0.02 * np.cos(0.01 * t), 0.0195 * np.cos(0.013 * t + 1.0), 0.02 + 0.0 * t], axis=1)
     wf = np.zeros_like(lf)
+    dwf = np.zeros_like(lf)
     for w in (0.55, 0.7, 0.85, 1.0):
         a = rng.uniform(0.05, 0.15, 3) * np.array([1.0, 1.0, 0.01])
         ph = rng.uniform(0.0, 2 * np.pi, 3)
         wf += a * np.sin(w * t[:, None] + ph)
-    return lf, wf
+        dwf += a * w * np.cos(w * t[:, None] + ph)
+    if not rates:
+        return lf, wf
+    d = dlf + dwf
+    psi = lf[:, 2] + wf[:, 2]
+    c, s_ = np.cos(psi), np.sin(psi)
+    body = np.stack([c * d[:, 0] + s_ * d[:, 1], -s_ * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+    return lf, wf, body
 
 
 def gen_seq(M, D, title: str, seed: int, steps: int, psi0: float, events: bool, over: dict | None = None,
-            catch_up: bool = False) -> str:
+            catch_up: bool = False, vel: bool = False) -> str:
     dt = 0.1
     # what both builds read; staleness limits off the multiples of dt so that no flag sits on a rounding boundary
-    cfg = {k: (int(v) if k in ("reacq_n", "explicit_gains") else f32(v))
+    cfg = {k: (int(v) if k in ("reacq_n", "explicit_gains", "vel_aid") else f32(v))
            for k, v in {**DEFAULT, "stale_pos_s": 2.05, "stale_hdg_s": 1.05, **(over or {})}.items()}
     nav = Nav(cfg, np.asarray(M, float), np.asarray(D, float), dt)
     t = np.arange(steps) * dt
-    lf, wf = truth(t, psi0, seed)
+    if vel:
+        lf, wf, body = truth(t, psi0, seed, rates=True)
+    else:
+        lf, wf = truth(t, psi0, seed)
     rng = np.random.default_rng(seed + 100)
     vf = reference.VecFile(f"navigation estimator (dp_nav.h), {title}")
     vf.lines[1] = "# generated by tests/ref/nav_ref.py (make vectors): do not edit"
@@ -399,7 +489,7 @@ def gen_seq(M, D, title: str, seed: int, steps: int, psi0: float, events: bool, 
     vf.param("D", np.asarray(D).ravel())
     for k, v in cfg.items():
         vf.param(k, f32(v))
-    vf.columns(IN_COLS + OUT_COLS)
+    vf.columns(IN_COLS + OUT_COLS + (VEL_COLS if vel else []))
     for k in range(steps):
         flags = MEAS_HDG
         if k % 2 == 0:
@@ -430,15 +520,30 @@ def gen_seq(M, D, title: str, seed: int, steps: int, psi0: float, events: bool, 
                 flags &= ~MEAS_HDG                          # a 10 s gyro gap ...
             if k >= 700:
                 y = y + np.array([0.0, 0.0, 0.22])          # ... after which the gyro is 12.6 deg off
+        nu = np.zeros(3)
+        if vel:
+            # a 5 Hz Doppler log and rate gyro (0.02 m/s, 0.0002 rad/s), events (D-NAV-14): a 3 m/s spike at
+            # 20 s (rejected), a 10 s dropout from 40 s (the aided DOFs fall back), a NaN sample at 60 s (refused),
+            # a yaw-rate spike at 65 s (its part rejected, the horizontal part used)
+            if k % 2 == 0 and not 400 <= k < 500:
+                flags |= MEAS_VEL
+            nu = body[k] + rng.normal(0.0, [0.02, 0.02, 0.0002])
+            if k == 200:
+                nu = nu + np.array([3.0, 0.0, 0.0])
+            if k == 600:
+                nu = nu + np.array([math.nan, 0.0, 0.0])
+            if k == 650:
+                nu = nu + np.array([0.0, 0.0, 0.2])
+            nu = f32(nu)
         y[2] = wrap(y[2])                                   # the gyro reports [-pi, pi)
         y = f32(y)
         tau = f32(np.array([2.0e4 * math.sin(0.05 * k * dt), -1.0e4, 5.0e4 * math.cos(0.03 * k * dt)]))
         pl, hl = float(f32(pos_lag)), float(f32(hdg_lag))
-        st, out = nav.step(flags, y, np.zeros(3), pl, hl, tau)
+        st, out = nav.step(flags, y, nu, pl, hl, tau)
         n = nav.n
         vf.row([flags, y, pl, hl, tau, st, out["eta_hat"], out["nu_hat"], out["eta_wf"], out["b_hat"],
                 out["pos_age"], out["hdg_age"], out["flags"], n["pos_acc"], n["pos_rej"], n["hdg_acc"], n["hdg_rej"],
-                n["ref_nan"], n["ref_rng"]])
+                n["ref_nan"], n["ref_rng"]] + ([nu, n["vel_acc"], n["vel_rej"]] if vel else []))
     return vf.text()
 
 
@@ -452,6 +557,8 @@ def all_files() -> dict[str, str]:
         "nav_catchup.txt": gen_seq(M_PAPER, D_PAPER, "paper ship, the catch-up gate: the fixes back 8.5 m and the "
                                    "gyro 12.6 deg off after gaps", 14, 900, 1.0, False,
                                    catch_up=True),
+        "nav_vel.txt": gen_seq(M_PAPER, D_PAPER, "paper ship, velocity aiding in all three DOFs (D-NAV-14), GNSS and "
+                               "log events", 15, 800, 3.0, True, VEL_AIDED, vel=True),
     }
 
 
@@ -467,7 +574,7 @@ def check(directory: Path) -> int:
         p1, c1, r1 = reference.parse(path.read_text())
         same = c0 == c1 and r0.shape == r1.shape and p0.keys() == p1.keys()
         same = same and all(np.allclose(p0[k], p1[k], rtol=1e-12, atol=0) for k in p0)
-        same = same and np.allclose(r0, r1, rtol=1e-9, atol=1e-12)
+        same = same and np.allclose(r0, r1, rtol=1e-9, atol=1e-12, equal_nan=True)
         print(f"{'ok  ' if same else 'DIFF'} {path}")
         bad += 0 if same else 1
     return 1 if bad else 0
