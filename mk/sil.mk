@@ -10,6 +10,8 @@
 #                   configured ones (tools/nav_gain_trial.py; NAV_TRIAL_SCN, NAV_TRIAL_ARGS, e.g. '--T-a 20')
 #   make nav-dropout  what a 10 s GNSS dropout itself costs the vessel, over 100 seas (tools/nav_dropout.py;
 #                   NAV_DROPOUT_ARGS, e.g. '--set config.nav.reacq_n=1')
+#   make nav-vel-design  velocity-aided (Doppler log) estimator gains designed for a scenario and tried over 20
+#                   seas beside the unaided estimator (tools/nav_vel_design.py; NAV_VEL_SCN, NAV_VEL_ARGS)
 
 SIL_RUN := PYTHONPATH=$(abspath sil)$${PYTHONPATH:+:$$PYTHONPATH} $(PY) -m holdfast_sil
 SIL_JOBS ?= $(JOBS)
@@ -54,3 +56,11 @@ NAV_DROPOUT_ARGS ?=
 .PHONY: nav-dropout
 nav-dropout: $(PY_EXT)
 	$(PY) tools/nav_dropout.py $(NAV_DROPOUT_ARGS) --jobs $(JOBS)
+
+# Velocity aiding (D-NAV-14, docs/nav.md "Velocity aiding"): the periodic Kalman design of the aided gains on the
+# scenario's fitted world, printed as [config.nav] keys, then 20 seas with and without them: 40 runs, about 15 s.
+NAV_VEL_SCN ?= seagoing-hs25-est-dvl
+NAV_VEL_ARGS ?=
+.PHONY: nav-vel-design
+nav-vel-design: $(PY_EXT)
+	$(PY) tools/nav_vel_design.py $(NAV_VEL_SCN) $(NAV_VEL_ARGS) --jobs $(JOBS)

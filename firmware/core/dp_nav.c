@@ -991,7 +991,11 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
 
         /* 2v. velocity aiding (D-NAV-14), first: the earth-frame innovation e_v = R(psi^) (nu_m - nu^) - v_wf
          *     (yaw: r_m - r^ - v_wf), v_wf = vwc o (xi1, xi2) + xi3; gated (horizontal, yaw rate); an accepted part
-         *     corrects its DOFs' six states with L_v (nu += M^-1 R^T(psi^) (m o L_v_nu e_v), b += m o L_v_b e_v) */
+         *     corrects its DOFs' states with L_v (b += m o L_v_b e_v; the nu part, m o L_v_nu e_v, is gathered in
+         *     v and applied with the position's below: nu does not enter y^) */
+        dp_vzero(v);
+        c = DP_R(1.0);
+        s = DP_R(0.0);
         if ((self->vel_bits != 0u) && ((f & DP_MEAS_VEL) != 0u)) {
             uint32_t ok = 0u;
             dp_real_t dn[2];
@@ -1029,12 +1033,6 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
                     x.b_hat[i] += L[5] * ei;
                     v[i] = L[4] * ei;
                 }
-                q[0] = c * v[0] + s * v[1];
-                q[1] = -s * v[0] + c * v[1];
-                q[2] = v[2];
-                dp_mat3_mul_vec(v, self->model->Minv, q);
-                dp_vadd(x.nu_hat, x.nu_hat, v);
-                x.eta_hat[2] = dp_wrap_pi(x.eta_hat[2]);
             }
         }
         if ((self->vel_bits != 0u) && (vel_used || ((dp_real_t)self->n_vel * self->dt_s <= self->stale_vel_s))) {
@@ -1042,8 +1040,8 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
             flags |= DP_NAV_FLAG_VEL_AIDED;
         }
 
-        /* 2. innovations against y^ = eta^ + xi2 (after the velocity correction) and the gates; n == 0: the
-         *    reset's own sample again (skip) */
+        /* 2. innovations against y^ = eta^ + xi2 (after the velocity correction; psi^ unwrapped until step 3's
+         *    end, y~_psi is wrapped) and the gates; n == 0: the reset's own sample again (skip) */
         /* y~ = y - (eta^ + xi2);  y~_psi = wrap(psi_m - (psi^ + xi2_psi)) */
         e[0] = meas->eta[0] - (x.eta_hat[0] + x.xi[0][1]);
         e[1] = meas->eta[1] - (x.eta_hat[1] + x.xi[1][1]);
@@ -1058,7 +1056,7 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
                 use = gate_sample(self, k, (k == DP_NAV_POS) ? (e[0] * e[0] + e[1] * e[1]) : (e[2] * e[2]), &flags);
                 if (use != 0) {
                     /* w = h y~, h = min(n, n_corr_max) dt (h = dt for the sample that completes a re-acquisition,
-                     * and for a DOF with explicit, per-sample gains); an aided DOF takes L_p e below */
+                     * and for a DOF with explicit, per-sample gains); an aided DOF takes L_p y~ below */
                     const uint32_t n = (use == 2) ? 1u : self->n[k];
                     const dp_real_t h = (dp_real_t)((n < self->n_corr_max) ? n : self->n_corr_max) * self->dt_s;
                     for (i = (k == DP_NAV_POS) ? 0 : 2; i < ((k == DP_NAV_POS) ? 2 : 3); ++i) {
@@ -1071,10 +1069,13 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
 
         /* 3. correction (Euler step h of the injection terms):
          *    xi1 += K11 w,  xi2 += K12 w,  eta += K2 w,  b += K3 o w,  nu += M^-1 R^T(psi^) (K4 o w);
-         *    an aided DOF instead (xi1, xi2, xi3, eta) += L_p y~, b += m o L_p_b y~, nu += ... (m o L_p_nu y~) */
+         *    an aided DOF instead (xi1, xi2, xi3, eta) += L_p y~, b += m o L_p_b y~, nu += ... (m o L_p_nu y~);
+         *    R(psi^) of the predicted heading for the velocity's and the position's nu parts alike */
         if (used != 0u) {
-            c = DP_COS(x.eta_hat[2]);
-            s = DP_SIN(x.eta_hat[2]);
+            if (!vel_used) {
+                c = DP_COS(x.eta_hat[2]);
+                s = DP_SIN(x.eta_hat[2]);
+            }
             for (i = 0; i < DP_DOF; ++i) {
                 if ((((aided >> (uint32_t)i) & 1u) != 0u)) {
                     const dp_real_t *L = self->Lp[i];
@@ -1084,16 +1085,18 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
                     x.xi[i][2] += L[2] * ei;
                     x.eta_hat[i] += L[3] * ei;
                     x.b_hat[i] += L[5] * ei;
-                    v[i] = L[4] * ei;
+                    v[i] += L[4] * ei;
                     continue;
                 }
                 x.xi[i][0] += self->K11[i] * w[i];
                 x.xi[i][1] += self->K12[i] * w[i];
                 x.eta_hat[i] += self->K2[i] * w[i];
                 x.b_hat[i] += self->K3[i] * w[i];
-                v[i] = self->K4[i] * w[i];
+                v[i] += self->K4[i] * w[i];
             }
-            /* q = R^T(psi) v */
+        }
+        if ((used != 0u) || vel_used) {
+            /* nu += M^-1 R^T(psi^) v */
             q[0] = c * v[0] + s * v[1];
             q[1] = -s * v[0] + c * v[1];
             q[2] = v[2];

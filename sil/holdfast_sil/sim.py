@@ -233,7 +233,11 @@ def _run(scn: Scenario, link: ControllerLink, progress: bool, recorder: Recorder
         e0, n0 = list(ship.eta), list(ship.nu)
         sens.prime(lambda ts: total(ts, e0, n0)[:2])
         first = nav_input(sens.step(0, *total(0.0, ship.eta, ship.nu)[:2]), 0.0)
-        eta_e, nu_e, flags_e = first
+        # the engage takes position and heading, not a velocity sensor's sample: that is the hull's total velocity,
+        # the wave velocity in it (0.2-0.3 m/s in Case 2's sea), and dp_nav_reset would take it for the LF velocity
+        # (D-NAV-4; with a log flagged here the passive PID lost 2 deg of heading in 6 of 20 seas). The node's
+        # engage never flags one either. A velocity-aided estimator takes the sample as a measurement from step 0.
+        eta_e, nu_e, flags_e = first[0], first[1], first[2] & ~DP_MEAS_VEL
     elif wave_filter:
         eta_e, nu_e, flags_e = ship.eta, ship.nu, DP_MEAS_POS | DP_MEAS_HDG | DP_MEAS_VEL
     else:

@@ -270,8 +270,9 @@ class Nav:
         et, nv, b, xi = self.eta.copy(), self.nu.copy(), self.b.copy(), self.xi.copy()
         # velocity aiding first (D-NAV-14): e_v = R(psi^) (nu_m - nu^) - v_wf (yaw: r_m - r^ - v_wf), gated
         vel_used = False
+        R0 = reference.rot(et[2])  # R(psi^) of the prediction: every nu correction of this period is rotated by it
         if self.vel and flags & MEAS_VEL:
-            R = reference.rot(et[2])
+            R = R0
             ev = np.zeros(3)
             ev[0:2] = (R @ (np.asarray(nu, dtype=float) - nv))[0:2]
             ev[2] = float(nu[2]) - nv[2]
@@ -314,7 +315,7 @@ class Nav:
             if self.explicit >> i & 1 and (use_pos if i < 2 else use_hdg):
                 w[i] = self.dt * (e[i] if i < 2 else e2)
         if use_pos or use_hdg:
-            R = reference.rot(et[2])
+            R = R0
             # an aided DOF takes L_p y~ (per sample), the others the injection of step 3
             y = np.array([e[0] if use_pos else 0.0, e[1] if use_pos else 0.0, e2 if use_hdg else 0.0])
             ad = np.array([aided >> i & 1 for i in range(3)], dtype=bool)

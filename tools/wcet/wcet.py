@@ -382,10 +382,11 @@ ALLOC_VARIANTS = ("case2-ftc-ado-ads-kchi-half-bias", "case2-ftc-ado-ads-kchi-ha
 #: the recordings carry meas_flags and the sample lags); its QPs meet heavier active-set iterations than the paper's.
 #: (scenario, overrides): the hs25 file pulls its azimuths toward an X pattern (D-SEA-6); the same sea with the
 #: paper's allocator cost is kept beside it, since its trajectories give the heavier per-iteration costs. The
-#: PID law at sea with the estimator's explicit (Kalman-designed) yaw gains covers that law and that estimator path.
+#: PID law at sea with the estimator's explicit (Kalman-designed) yaw gains covers that law and that estimator path;
+#: the Doppler-log file the velocity-aided path (D-NAV-14: a velocity correction before the position one).
 AT_SEA: tuple[tuple[str, dict[str, Any]], ...] = (
     ("seagoing-hs25-est", {}), ("seagoing-hs25-est", {"config.alloc.U_bias": 0.0}), ("seagoing-hs40-est", {}),
-    ("seagoing-hs25-est-pid-kalman", {}))
+    ("seagoing-hs25-est-pid-kalman", {}), ("seagoing-hs25-est-dvl", {}))
 
 
 def main() -> int:
