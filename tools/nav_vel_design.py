@@ -12,9 +12,10 @@ gains L_p_* (position or heading innovation) and L_v_* (velocity innovation) cor
 (xi1, xi2, xi3, eta, nu, b). This tool designs those gains for the scenario:
 
 - the world of each DOF is tools/nav_bound.py's fit (its ideal-sensor run at --fit-seed, with the aiding off: the
-  load per unit mass as a Gauss-Markov process, the wave motion's std, the damping), with two changes: the wave model is driven by the
-  coloured state xi3' = -a xi3 + w (a = --drive x omega0), scaled so that the wave motion has the fitted std; and
-  the load's correlation time is --T-b, which is also the DOF's bias time T_b_s (dp_nav's b leaks with it);
+  load per unit mass as a Gauss-Markov process, the wave motion's std, the damping), with two changes: the wave
+  model is driven by the coloured state xi3' = -a xi3 + w (a = --drive x omega0), scaled so that the wave motion
+  has the fitted std; and the load's correlation time is --T-b, which is also the DOF's bias time T_b_s (dp_nav's
+  b leaks with it);
 - the measurements are the scenario's sensors: position (or heading) every n_p periods with its noise, the
   velocity every n_v periods with its noise (the velocity sensor must be on in the scenario, or given with
   `--set sensors.vel.enabled=true ...`);

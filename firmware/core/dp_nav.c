@@ -1060,7 +1060,8 @@ dp_status_t dp_nav_step(dp_nav_t *self, const dp_nav_meas_t *meas, const dp_vec3
                     const uint32_t n = (use == 2) ? 1u : self->n[k];
                     const dp_real_t h = (dp_real_t)((n < self->n_corr_max) ? n : self->n_corr_max) * self->dt_s;
                     for (i = (k == DP_NAV_POS) ? 0 : 2; i < ((k == DP_NAV_POS) ? 2 : 3); ++i) {
-                        w[i] = ((((uint32_t)self->explicit_bits >> (uint32_t)i) & 1u) != 0u) ? self->dt_s * e[i] : h * e[i];
+                        const int expl = (((uint32_t)self->explicit_bits >> (uint32_t)i) & 1u) != 0u;
+                        w[i] = expl ? self->dt_s * e[i] : h * e[i];
                     }
                     used |= 1u << k;
                 }

@@ -101,7 +101,8 @@ typedef enum {
 /** Bits of dp_ctrl_in_t.meas_flags / dp_nav_meas_t.flags: which fields hold a fresh sample this period. */
 #define DP_MEAS_POS (1u << 0) /**< eta[0..1]: position north, east, m */
 #define DP_MEAS_HDG (1u << 1) /**< eta[2]: heading, rad (any branch; wrapped internally) */
-#define DP_MEAS_VEL (1u << 2) /**< nu: body velocity; validated; initialises nu_hat (D-NAV-4) and is a measurement of the velocity-aided DOFs (D-NAV-14) */
+#define DP_MEAS_VEL (1u << 2) /**< nu: body velocity; validated; initialises nu_hat (D-NAV-4); a measurement of the
+                                   velocity-aided DOFs (D-NAV-14) */
 
 /** Index of the per-kind arrays of dp_nav_t. */
 #define DP_NAV_POS 0 /**< position (DP_MEAS_POS) */

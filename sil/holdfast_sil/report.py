@@ -494,10 +494,13 @@ def discussion(runs: dict[str, Result], mets: dict[str, dict[str, Any]],
 #: seagoing scenario bases: BASE-raw.toml (realistic sensors fed raw, DP_NAV_MODE_MEASURED) and BASE-est.toml (through
 #: the core's estimator, DP_NAV_MODE_WAVE_FILTER); the ideal column is BASE-raw with sensors.ideal = true
 SEAGOING = ["seagoing-hs25", "seagoing-hs40", "seagoing-hs25-dropout", "seagoing-hs25-jump"]
-SEA_COLUMNS = ("ideal", "raw", "estimator", "pid-kalman")
-#: the fourth column, where a base has a BASE-est-pid-kalman file: the DP PID (D-LAW-6) through the estimator with
-#: Kalman-designed yaw gains (D-NAV-12), the configuration that meets the heading goal (docs/nav.md "Kalman gains")
-SEA_LABELS = {"pid-kalman": "estimator, DP PID + Kalman yaw gains"}
+SEA_COLUMNS = ("ideal", "raw", "estimator", "pid-kalman", "dvl")
+#: the further columns, where a base has the file: BASE-est-pid-kalman, the DP PID (D-LAW-6) through the estimator
+#: with Kalman-designed yaw gains (D-NAV-12), the configuration that meets the heading goal (docs/nav.md "Kalman
+#: gains"); BASE-est-dvl, the paper's law through the estimator aided by a Doppler log (D-NAV-14, docs/nav.md
+#: "Velocity aiding")
+SEA_LABELS = {"pid-kalman": "estimator, DP PID + Kalman yaw gains", "dvl": "estimator + Doppler log"}
+SEA_FILES = {"pid-kalman": "est-pid-kalman", "dvl": "est-dvl"}
 #: the issue's goals for the Case 2 sea through the estimator
 GOAL_POS_M = 0.5
 GOAL_HDG_DEG = 0.5
@@ -514,8 +517,9 @@ def seagoing_jobs(bases: list[str], with_estimator: bool,
         out.append((b, "raw", f"{b}-raw", over))
         if with_estimator:
             out.append((b, "estimator", f"{b}-est", over))
-            if (SCENARIO_DIR / f"{b}-est-pid-kalman.toml").exists():
-                out.append((b, "pid-kalman", f"{b}-est-pid-kalman", over))
+            for col, suffix in SEA_FILES.items():
+                if (SCENARIO_DIR / f"{b}-{suffix}.toml").exists():
+                    out.append((b, col, f"{b}-{suffix}", over))
     return out
 
 
@@ -586,12 +590,14 @@ def seagoing_md(runs: dict[str, dict[str, Result]], mets: dict[str, dict[str, An
          "realistic sensors fed **raw** to the law (`DP_NAV_MODE_MEASURED`: latest GNSS fix and gyro heading, nu by "
          "finite differences of the fixes, D-SEA-3), and realistic sensors through the core's **estimator** "
          "(`DP_NAV_MODE_WAVE_FILTER`); where the scenario has one, a fourth column runs the DP PID (D-LAW-6) "
-         "through the estimator with Kalman-designed yaw gains (`BASE-est-pid-kalman`, D-NAV-12). Sensors: "
+         "through the estimator with Kalman-designed yaw gains (`BASE-est-pid-kalman`, D-NAV-12), and a fifth the "
+         "paper's law through the estimator aided by a Doppler log (`BASE-est-dvl`, D-NAV-14: 5 Hz, 0.02 m/s; the "
+         "other columns have none). Sensors: "
          "GNSS 1 Hz, 0.2 s latency, 0.2 m white noise, 0.3 m Gauss-Markov "
-         "bias (300 s); gyro 10 Hz, 0.05 deg; no velocity sensor (D-SEA-2). The hull oscillates with the "
-         "first-order waves of the same sea (D-SEA-1) in what the sensors see; every index is taken on the "
-         "low-frequency position of the eq. (1) hull, which DP controls, over the station-keeping window "
-         "(D-SEA-5); the wave-frequency motion is listed beside it.\n"]
+         "bias (300 s); gyro 10 Hz, 0.05 deg; no velocity sensor but in the Doppler-log column (D-SEA-2). "
+         "The hull oscillates with the first-order waves of the same sea (D-SEA-1) in what the sensors see; "
+         "every index is taken on the low-frequency position of the eq. (1) hull, which DP controls, over the "
+         "station-keeping window (D-SEA-5); the wave-frequency motion is listed beside it.\n"]
     if pending is not None:
         L.append(f"The estimator column is pending: {pending}. It fills in when the core's navigation estimator "
                  "is built in (same command).\n")
@@ -667,6 +673,10 @@ def seagoing_verdicts(base: str, cols: dict[str, Any]) -> list[str]:
         if k is not None:
             out.append(_goals("- Goals with the DP PID and Kalman-designed yaw gains (`seagoing-hs25-est-pid-kalman`)",
                               k["at_sea"], r["at_sea"], cols.get("ideal")))
+        v = cols.get("dvl")
+        if v is not None:
+            out.append(_goals("- Goals with a Doppler log in the estimator (`seagoing-hs25-est-dvl`, D-NAV-14)",
+                              v["at_sea"], r["at_sea"], cols.get("ideal")))
         out.append("- Where the gaps come from, run by run (the metric, the wave model, the law and the ADO on an "
                    "estimated velocity, the allocator): docs/nav.md \"Where the remaining gaps come from\".")
     if e is not None and e.get("event"):

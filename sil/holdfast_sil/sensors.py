@@ -395,7 +395,8 @@ class Sensors:
                "gyro_samples": self.gyro.n_samples, "gyro_delivered": self.gyro.n_delivered,
                "gyro_frozen": self.gyro.n_frozen, "gyro_invalid": self.gyro.n_invalid}
         if self.vel is not None:
-            out.update(vel_samples=self.vel.n_samples, vel_delivered=self.vel.n_delivered, vel_dropped=self.vel.n_dropped)
+            out.update(vel_samples=self.vel.n_samples, vel_delivered=self.vel.n_delivered,
+                       vel_dropped=self.vel.n_dropped)
         return out
 
 

@@ -164,7 +164,8 @@ def test_when_the_log_loses_bottom_lock_the_aided_dofs_fall_back_and_the_ship_ho
     assert res.counters["sensor_vel_dropped"] > 1000
     assert np.isfinite(res.out["eta_hat"]).all() and np.isfinite(res.out["nu_hat"]).all()
     lost = metrics.at_sea_of(res)
-    assert lost["footprint_p95_m"] < 1.15 * plain["footprint_p95_m"], (lost["footprint_p95_m"], plain["footprint_p95_m"])
+    assert lost["footprint_p95_m"] < 1.15 * plain["footprint_p95_m"], (lost["footprint_p95_m"],
+                                                                      plain["footprint_p95_m"])
 
 
 def test_without_vel_aid_the_aiding_keys_are_not_read() -> None:

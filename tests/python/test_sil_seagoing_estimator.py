@@ -166,3 +166,4 @@ def test_report_fills_the_estimator_column(tmp_path: Path):
     md = "\n".join(report.seagoing_md(runs, mets, figs, pending))
     assert "pending" not in md and "Goals through the estimator" in md
     assert "Goals with the DP PID and Kalman-designed yaw gains" in md  # the fourth column (report.SEA_LABELS)
+    assert "Goals with a Doppler log in the estimator" in md  # the fifth (velocity aiding, D-NAV-14)

@@ -51,8 +51,8 @@ DEFAULT = {
 EXPLICIT_YAW = {"explicit_gains": 4, "K11": [0.0, 0.0, -4.754], "K12": [0.0, 0.0, 1.623], "K2": [0.0, 0.0, 3.008],
                 "k3": [0.003, 0.003, 0.1101], "k4": [0.1, 0.1, 0.8492], "T_b_s": [1000.0, 1000.0, 20.0]}
 
-#: velocity aiding in all three DOFs (D-NAV-14): the gains of scenarios/seagoing-hs25-est-dvl.toml (tools/nav_vel_design.py
-#: on that scenario, T_b 1000 / 1000 / 200 s), the fifth vector file's
+#: velocity aiding in all three DOFs (D-NAV-14): the gains of scenarios/seagoing-hs25-est-dvl.toml
+#: (tools/nav_vel_design.py on that scenario, T_b 1000 / 1000 / 200 s), the fifth vector file's
 VEL_AIDED = {"vel_aid": 7, "vel_drive_rad_s": [1.3854, 1.3854, 1.3854], "T_b_s": [1000.0, 1000.0, 200.0], "L_p_xi1":
              [0.00932983, 0.00146151, -0.0174293], "L_p_xi2": [0.0082906, 0.00113211, 0.0226345], "L_p_xi3":
              [0.00152517, -0.000362885, 0.0108365], "L_p_eta": [0.0776352, 0.0503925, 0.0344804], "L_p_nu":

@@ -35,9 +35,10 @@ DP_SIZEOF(dp_node_t);
 /*
  * Budget: controller state within 5 KiB of RAM (tools/wcet/budget.toml state_bytes_max; the goal stays 4 KiB).
  * 4608 B until the estimator's velocity aiding (D-NAV-14: the wave drive state per DOF, its twelve gains, the drive
- * column and the wave velocity's coefficients, +288 B on the M4F). 4352 B until the consequence analysis (dp_conseq_t, about 340 B on the M4F: the thrusters' derived
- * geometry, 24 B each, so that no step recomputes a division or a tunnel's sin and cos). Raised from 4096 B when the allocator's kinds, bias, hold and power terms (D-ALLOC-9/10: 124 B on the
- * M4F: 14 config words, the tunnel direction and the hold reference per thruster, the bias factor) met the nav
- * estimator, which had left 20 B of the 4 KiB.
+ * column and the wave velocity's coefficients, +240 B on the M4F: 4,840 B). 4352 B until the consequence analysis
+ * (dp_conseq_t, about 340 B on the M4F: the thrusters' derived geometry, 24 B each, so that no step recomputes a
+ * division or a tunnel's sin and cos). Raised from 4096 B when the allocator's kinds, bias, hold and power terms
+ * (D-ALLOC-9/10: 124 B on the M4F: 14 config words, the tunnel direction and the hold reference per thruster, the
+ * bias factor) met the nav estimator, which had left 20 B of the 4 KiB.
  */
 DP_STATIC_ASSERT(sizeof(dp_ctrl_t) <= 5120u, dp_ctrl_state_within_budget);
