@@ -79,7 +79,10 @@
  * further multiply-adds; no loop longer than DP_DOF (measured: about 1,300 host instructions per call,
  * docs/nav.md). dp_nav_check/init (cold): 6 pow (for exp), 6 sin, 6 cos, 6 sqrt and at most 3 DP_NAV_CHECK_N Jury
  * tests (about 60 flops each); per DOF with explicit gains instead DP_NAV_CHECK_N x (DP_NAV_CHECK_SQ + 2) 5x5
- * matrix products (about 2,800 multiply-adds per n).
+ * matrix products (about 2,800 multiply-adds per n); per velocity-aided DOF also, for each n up to its kind's
+ * staleness, 2 x (DP_NAV_CHECK_SQ + 2) 6x6 products (about 9,500 multiply-adds per n). Velocity aiding adds to a
+ * step with a velocity sample about 60 multiply-adds and the gates, no trigonometry (it shares the correction's
+ * rotation; measured on the M4F: docs/wcet.md).
  */
 #ifndef DP_NAV_H
 #define DP_NAV_H
@@ -255,7 +258,8 @@ typedef struct {
  * 1/T_b < k3/k4 < w0 < w_c, and the Jury stability of the discrete wave/position loop for every constant sample
  * interval n dt, n = 1 .. DP_NAV_CHECK_N (injection step min(n, n_corr_max) dt); a DOF with explicit gains
  * (explicit_gains bit) instead: the ranges of w0, lam, T_b, k3, k4 and of its K11, K12, K2, and the stability of
- * its five-state error loop for the same intervals (file comment). explicit_gains must have no bit above 2.
+ * its five-state error loop for the same intervals (file comment). explicit_gains must have no bit above 2. With
+ * vel_aid != 0 also the aiding's fields (dp_nav_cfg_t) and each aided DOF's six-state loop (file comment).
  * @return DP_OK; DP_ERR_INVAL (NULL, out of range, unstable); DP_ERR_NANINF (non-finite field).
  */
 dp_status_t dp_nav_check(const dp_nav_cfg_t *cfg, const dp_model_t *model, dp_real_t dt_s);
