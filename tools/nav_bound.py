@@ -104,19 +104,26 @@ def discrete(m: DofModel, with_thrust: bool = True) -> tuple[np.ndarray, np.ndar
     # a second-order system x'' + 2 lam w0 x' + w0^2 x = w of intensity q is q / (4 lam w0)
     Qc[XI2, XI2] = 4.0 * m.lam * m.w0 * m.sigma_wf ** 2        # stationary std of xi2 = sigma_wf
     Qc[ACC, ACC] = 2.0 * m.sigma_a ** 2 / m.T_a                  # stationary std of a = sigma_a
-    V = np.zeros((2 * n, 2 * n))
-    V[:n, :n] = -A
-    V[:n, n:] = Qc
-    V[n:, n:] = A.T
-    E = sl.expm(V * m.dt)
-    F = E[n:, n:].T
-    Q = F @ E[:n, n:]
-    Q = 0.5 * (Q + Q.T)
+    F, Q = van_loan(A, Qc, m.dt)
     AB = np.zeros((n + 1, n + 1))
     AB[:n, :n] = A
     AB[:n, n:] = B
     G = sl.expm(AB * m.dt)[:n, n:]
     return F, G, Q
+
+
+def van_loan(A: np.ndarray, Qc: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(F, Q) of x' = A x + w, cov(w) = Qc delta(t), over dt: F = expm(A dt) and the integrated process noise, by
+    Van Loan's method."""
+    n = A.shape[0]
+    V = np.zeros((2 * n, 2 * n))
+    V[:n, :n] = -A
+    V[:n, n:] = Qc
+    V[n:, n:] = A.T
+    E = sl.expm(V * dt)
+    F = E[n:, n:].T
+    Q = F @ E[:n, n:]
+    return F, 0.5 * (Q + Q.T)
 
 
 def measurement(n: int) -> np.ndarray:

@@ -51,7 +51,7 @@ PARTS = ("xi1", "xi2", "xi3", "eta", "nu", "b")
 
 
 def model(m: nb.DofModel, a: float, T_b: float) -> tuple[np.ndarray, np.ndarray]:
-    """(F, Q) of one period for x = (xi1, xi2, xi3, eta, nu, a): Van Loan, as nav_bound.discrete."""
+    """(F, Q) of one period for x = (xi1, xi2, xi3, eta, nu, a) (nav_bound.van_loan)."""
     n = 6
     A = np.zeros((n, n))
     A[XI1, XI2] = 1.0
@@ -69,14 +69,7 @@ def model(m: nb.DofModel, a: float, T_b: float) -> tuple[np.ndarray, np.ndarray]
     Pw = sl.solve_continuous_lyapunov(A[:3, :3], -Qc[:3, :3])
     Qc[XI3, XI3] = m.sigma_wf ** 2 / Pw[1, 1]
     Qc[ACC, ACC] = 2.0 * m.sigma_a ** 2 / T_b
-    V = np.zeros((2 * n, 2 * n))
-    V[:n, :n] = -A
-    V[:n, n:] = Qc
-    V[n:, n:] = A.T
-    E = sl.expm(V * m.dt)
-    F = E[n:, n:].T
-    Q = F @ E[:n, n:]
-    return F, 0.5 * (Q + Q.T)
+    return nb.van_loan(A, Qc, m.dt)
 
 
 def c_pos() -> np.ndarray:

@@ -131,39 +131,61 @@ NAV_NOINLINE NAV_COLD static int loop_stable(const dp_real_t p[4], dp_real_t h, 
     return DP_FABS(a0 * a0 - DP_R(1.0)) > DP_FABS(a0 * a2 - a1);
 }
 
-/* 5 x 5 products of the explicit-gain check (row-major; not const-qualified: C99 cannot pass a 2-D array to a
- * pointer-to-const-array parameter without a cast) */
+/* The n x n matrices of the stability checks (n = 5: explicit gains, n = 6: velocity aiding), row-major and flat:
+ * a 2-D array is passed as &m[0][0] (C99 cannot pass one to a pointer-to-const-array parameter without a cast). */
 typedef dp_real_t nav_m5_t[5][5];
+typedef dp_real_t nav_m6_t[6][6];
 
-NAV_NOINLINE NAV_COLD static void m5_mul(nav_m5_t out, nav_m5_t a, nav_m5_t b)
+/** out = a b, n x n (out distinct from a and b). */
+NAV_NOINLINE NAV_COLD static void mat_mul_n(dp_real_t *out, const dp_real_t *a, const dp_real_t *b, int n)
 {
     int r, c, k;
-    for (r = 0; r < 5; ++r) {
-        for (c = 0; c < 5; ++c) {
+    for (r = 0; r < n; ++r) {
+        for (c = 0; c < n; ++c) {
             dp_real_t acc = DP_R(0.0);
-            for (k = 0; k < 5; ++k) {
-                acc += a[r][k] * b[k][c];
+            for (k = 0; k < n; ++k) {
+                acc += a[r * n + k] * b[k * n + c];
             }
-            out[r][c] = acc;
+            out[r * n + c] = acc;
         }
     }
 }
 
-/** ||a||_inf (largest row sum of |a_rc|); NaN if an entry is NaN. */
-NAV_NOINLINE NAV_COLD static dp_real_t m5_norm(nav_m5_t a)
+/** ||a||_inf (largest row sum of |a_rc|), n x n; NaN if an entry is NaN. */
+NAV_NOINLINE NAV_COLD static dp_real_t mat_norm_n(const dp_real_t *a, int n)
 {
     dp_real_t worst = DP_R(0.0);
     int r, c;
-    for (r = 0; r < 5; ++r) {
+    for (r = 0; r < n; ++r) {
         dp_real_t row = DP_R(0.0);
-        for (c = 0; c < 5; ++c) {
-            row += DP_FABS(a[r][c]);
+        for (c = 0; c < n; ++c) {
+            row += DP_FABS(a[r * n + c]);
         }
         if (!(row <= worst)) {
             worst = row; /* a NaN row is taken, and stays (no comparison with NaN is true) */
         }
     }
     return worst;
+}
+
+/** 1 iff ||S^(2^DP_NAV_CHECK_SQ)||_inf < 1/2, n x n (n <= 6; S is overwritten): DP_NAV_CHECK_SQ squarings, stopped
+ *  early when the power has vanished (every further one is smaller still) or is growing (or NaN: unstable). */
+NAV_NOINLINE NAV_COLD static int powers_vanish_n(dp_real_t *S, int n)
+{
+    dp_real_t T[36];
+    uint32_t q;
+    for (q = 0u; q < DP_NAV_CHECK_SQ; ++q) {
+        const dp_real_t norm = mat_norm_n(S, n);
+        if (!(norm < DP_R(1.0e30))) {
+            return 0;
+        }
+        if (norm < DP_R(1.0e-30)) {
+            break;
+        }
+        mat_mul_n(T, S, S, n);
+        memcpy(S, T, (size_t)(n * n) * sizeof(dp_real_t));
+    }
+    return mat_norm_n(S, n) < DP_R(0.5);
 }
 
 /**
@@ -199,7 +221,6 @@ NAV_NOINLINE NAV_COLD static int loop5_stable(const dp_real_t phi[4], dp_real_t 
     for (n = 1u; n <= n_max; ++n) {
         const dp_real_t h = dt_s;
         dp_real_t AK[5];
-        uint32_t q;
         /* S = G_n = A^n - h (A^n K) C, C picks columns 1 (xi2) and 2 (eta) */
         for (r = 0; r < 5; ++r) {
             AK[r] = DP_R(0.0);
@@ -212,72 +233,14 @@ NAV_NOINLINE NAV_COLD static int loop5_stable(const dp_real_t phi[4], dp_real_t 
             S[r][1] -= h * AK[r];
             S[r][2] -= h * AK[r];
         }
-        for (q = 0u; q < DP_NAV_CHECK_SQ; ++q) {
-            const dp_real_t norm = m5_norm(S);
-            if (!(norm < DP_R(1.0e30))) {
-                return 0; /* growing (or NaN): unstable */
-            }
-            if (norm < DP_R(1.0e-30)) {
-                break; /* vanished: every further power is smaller still */
-            }
-            m5_mul(T, S, S);
-            memcpy(S, T, sizeof(S));
-        }
-        if (!(m5_norm(S) < DP_R(0.5))) {
+        if (!powers_vanish_n(&S[0][0], 5)) {
             return 0;
         }
         /* A^(n+1) = A A^n */
-        m5_mul(T, A, An);
+        mat_mul_n(&T[0][0], &A[0][0], &An[0][0], 5);
         memcpy(An, T, sizeof(An));
     }
     return 1;
-}
-
-/* 6 x 6 products of the velocity-aided check (D-NAV-14), as the 5 x 5 ones */
-typedef dp_real_t nav_m6_t[6][6];
-
-NAV_NOINLINE NAV_COLD static void m6_mul(nav_m6_t out, nav_m6_t a, nav_m6_t b)
-{
-    int r, c, k;
-    for (r = 0; r < 6; ++r) {
-        for (c = 0; c < 6; ++c) {
-            dp_real_t acc = DP_R(0.0);
-            for (k = 0; k < 6; ++k) {
-                acc += a[r][k] * b[k][c];
-            }
-            out[r][c] = acc;
-        }
-    }
-}
-
-/** 1 iff ||S^(2^DP_NAV_CHECK_SQ)||_inf < 1/2 (S is overwritten); ||.||_inf as m5_norm, NaN rows taken. */
-NAV_NOINLINE NAV_COLD static int m6_powers_vanish(nav_m6_t S)
-{
-    nav_m6_t T;
-    uint32_t q;
-    dp_real_t norm = DP_R(0.0);
-    for (q = 0u; q <= DP_NAV_CHECK_SQ; ++q) {
-        int r, c;
-        norm = DP_R(0.0);
-        for (r = 0; r < 6; ++r) {
-            dp_real_t row = DP_R(0.0);
-            for (c = 0; c < 6; ++c) {
-                row += DP_FABS(S[r][c]);
-            }
-            if (!(row <= norm)) {
-                norm = row;
-            }
-        }
-        if (!(norm < DP_R(1.0e30))) {
-            return 0; /* growing (or NaN): unstable */
-        }
-        if ((norm < DP_R(1.0e-30)) || (q == DP_NAV_CHECK_SQ)) {
-            break; /* vanished, or the last power: judge it */
-        }
-        m6_mul(T, S, S);
-        memcpy(S, T, sizeof(T));
-    }
-    return norm < DP_R(0.5);
 }
 
 /**
@@ -336,7 +299,7 @@ NAV_NOINLINE NAV_COLD static int loop6_stable(const dp_real_t phi[4], const dp_r
             PpPv[r][c] = S[r][c] - Lp[r] * row;
         }
     }
-    m6_mul(APv, A, S);
+    mat_mul_n(&APv[0][0], &A[0][0], &S[0][0], 6);
     memset(Dn, 0, sizeof(Dn));
     for (r = 0; r < 6; ++r) {
         Dn[r][r] = DP_R(1.0);
@@ -344,19 +307,19 @@ NAV_NOINLINE NAV_COLD static int loop6_stable(const dp_real_t phi[4], const dp_r
     memcpy(An, A, sizeof(An));
     for (n = 1u; n <= n_max; ++n) {
         /* dense: (A Pv)^(n-1) A Pp Pv */
-        m6_mul(T, A, PpPv);
-        m6_mul(S, Dn, T);
-        if (!m6_powers_vanish(S)) {
+        mat_mul_n(&T[0][0], &A[0][0], &PpPv[0][0], 6);
+        mat_mul_n(&S[0][0], &Dn[0][0], &T[0][0], 6);
+        if (!powers_vanish_n(&S[0][0], 6)) {
             return 0;
         }
         /* sparse: A^n Pp Pv */
-        m6_mul(S, An, PpPv);
-        if (!m6_powers_vanish(S)) {
+        mat_mul_n(&S[0][0], &An[0][0], &PpPv[0][0], 6);
+        if (!powers_vanish_n(&S[0][0], 6)) {
             return 0;
         }
-        m6_mul(T, APv, Dn);
+        mat_mul_n(&T[0][0], &APv[0][0], &Dn[0][0], 6);
         memcpy(Dn, T, sizeof(Dn));
-        m6_mul(T, A, An);
+        mat_mul_n(&T[0][0], &A[0][0], &An[0][0], 6);
         memcpy(An, T, sizeof(An));
     }
     return 1;
