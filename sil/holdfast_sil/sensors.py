@@ -19,8 +19,9 @@ GNSS (antenna at the body origin; earth frame N, E):
 Gyrocompass: psi_meas = wrap(psi + w + b), w ~ N(0, noise_deg^2), b Gauss-Markov (bias_sigma_deg, bias_tau_s),
     wrapped to [-pi, pi); frozen and invalid windows as for the GNSS. All windows are half-open [t0, t1) in the
     sample time; where they overlap, dropout wins over invalid over frozen.
-Velocity sensor (off by default): nu_meas = nu + w, w ~ N(0, diag(noise_m_s^2, noise_m_s^2, noise_deg_s^2)),
-    body axes (a Doppler log plus rate gyro); dropouts as for the GNSS (a log that loses bottom lock).
+Velocity sensor (off by default): nu_meas = nu + b_v + w, w ~ N(0, diag(noise_m_s^2, noise_m_s^2, noise_deg_s^2)),
+    body axes (a Doppler log plus rate gyro); b_v: Gauss-Markov in surge and sway (bias_sigma_m_s, bias_tau_s; off
+    by default), the log's slowly varying error; dropouts as for the GNSS (a log that loses bottom lock).
 
 Before t = 0 the ship waits for DP at its initial state, so the first samples (t_s < 0, back to one latency
 plus one period) measure the initial LF pose plus the wave motion at t_s: at engage every sensor has delivered.
@@ -42,6 +43,7 @@ from .angles import wrap_pi
 STREAM_GNSS = 9101
 STREAM_GYRO = 9102
 STREAM_VEL = 9103
+STREAM_VEL_BIAS = 9104
 
 
 class SensorError(ValueError):
@@ -99,6 +101,8 @@ class VelCfg:
     latency_s: float = 0.0
     noise_m_s: float = 0.02
     noise_deg_s: float = 0.01
+    bias_sigma_m_s: float = 0.0
+    bias_tau_s: float = 600.0
     dropouts: list[tuple[float, float]] = field(default_factory=list)
 
 
@@ -116,7 +120,8 @@ class SensorsCfg:
 _GNSS_KEYS = {"rate_hz", "latency_s", "noise_m", "bias_sigma_m", "bias_tau_s", "dropouts", "jumps", "frozen",
               "invalid"}
 _GYRO_KEYS = {"rate_hz", "latency_s", "noise_deg", "bias_sigma_deg", "bias_tau_s", "frozen", "invalid"}
-_VEL_KEYS = {"enabled", "rate_hz", "latency_s", "noise_m_s", "noise_deg_s", "dropouts"}
+_VEL_KEYS = {"enabled", "rate_hz", "latency_s", "noise_m_s", "noise_deg_s", "bias_sigma_m_s", "bias_tau_s",
+             "dropouts"}
 
 
 def _sub(spec: Mapping[str, Any], key: str, known: set[str]) -> dict[str, Any]:
@@ -203,6 +208,8 @@ def sensors_from(spec: Mapping[str, Any] | None) -> SensorsCfg:
     vel = VelCfg(enabled=en, rate_hz=rate, latency_s=lat,
                  noise_m_s=_num(v.get("noise_m_s", dv.noise_m_s), "vel.noise_m_s", 0.0, 10.0),
                  noise_deg_s=_num(v.get("noise_deg_s", dv.noise_deg_s), "vel.noise_deg_s", 0.0, 90.0),
+                 bias_sigma_m_s=_num(v.get("bias_sigma_m_s", dv.bias_sigma_m_s), "vel.bias_sigma_m_s", 0.0, 10.0),
+                 bias_tau_s=_num(v.get("bias_tau_s", dv.bias_tau_s), "vel.bias_tau_s", 0.0, 1e6, lo_open=True),
                  dropouts=_windows(v, "vel.dropouts"))
     return SensorsCfg(ideal=ideal, gnss=gnss, gyro=gyro, vel=vel)
 
@@ -320,6 +327,9 @@ class Sensors:
             rv = np.random.default_rng(np.random.SeedSequence([int(seed), STREAM_VEL]))
             sd = np.array([cfg.vel.noise_m_s, cfg.vel.noise_m_s, cfg.vel.noise_deg_s * d2r])
             self._v_white = (sd * rv.standard_normal((self.vel.n, 3))).tolist()
+            rb = np.random.default_rng(np.random.SeedSequence([int(seed), STREAM_VEL_BIAS]))
+            self._v_bias = gauss_markov(rb, self.vel.n, 2, cfg.vel.bias_sigma_m_s, cfg.vel.bias_tau_s,
+                                        self.vel.Ts).tolist()
         # jump: the sample indices each offset applies to
         self._jump_off: dict[int, tuple[float, float]] = {}
         for j in g.jumps:
@@ -357,8 +367,8 @@ class Sensors:
             if self._inside(t_s, self.cfg.vel.dropouts):
                 ch.n_dropped += 1
                 return
-            w3 = self._v_white[i]
-            ch.push(k_sample, t_s, (nu[0] + w3[0], nu[1] + w3[1], nu[2] + w3[2]))
+            w3, bv = self._v_white[i], self._v_bias[i]
+            ch.push(k_sample, t_s, (nu[0] + bv[0] + w3[0], nu[1] + bv[1] + w3[1], nu[2] + w3[2]))
 
     def _channels(self) -> list[_Channel]:
         return [c for c in (self.gnss, self.gyro, self.vel) if c is not None]

@@ -178,3 +178,29 @@ def test_without_vel_aid_the_aiding_keys_are_not_read() -> None:
     b = sim.run(load_scenario(SCN, {**sets, **junk}))
     assert np.array_equal(a.out["eta_hat"], b.out["eta_hat"]) and np.array_equal(a.out["tau_c"], b.out["tau_c"])
     assert not (a.out["nav_flags"].astype(int) & FLAG_VEL_AIDED).any()
+
+
+def test_with_the_log_a_long_gnss_dropout_costs_the_ship_little() -> None:
+    """Seeds 41-43, a 30 s GNSS dropout at 200 s, each sea with and without it (tools/nav_dropout.py's cost: the
+    largest distance between the two ships from the dropout to 50 s after it): with the log the aided estimator
+    dead-reckons on it, under 0.5 m in each sea, and the estimate does not step on recovery by more than it does in
+    the 100 s before; without the log (`vel_aid` 0, the same file) the same gap costs more than 1 m in at least one.
+    Measured over seeds 41-80: 0.15 / 0.35 m median / max with the log, 2.80 / 13.2 m without (`seagoing-hs25-est`);
+    with a 0.01 m/s log bias (`sensors.vel.bias_sigma_m_s`) 0.29 / 0.79 m (docs/nav.md "A GNSS dropout with the
+    log")."""
+    import nav_dropout
+
+    gap = {"sensors.gnss.dropouts": [[200.0, 230.0]]}
+    worst_plain = 0.0
+    for s in range(41, 44):
+        for aid, lim in ((7, 0.5), (0, None)):
+            over = {"seed": s, "config.nav.vel_aid": aid}
+            c = nav_dropout.cost_of(sim.run(load_scenario(SCN, {**over, **gap})),
+                                    sim.run(load_scenario(SCN, over)), 50.0)
+            assert c["identical_before"] == 1.0
+            if lim is not None:
+                assert c["cost_m"] < lim, (s, c)
+                assert c["step_after_m"] < 2.0 * c["step_before_m"], (s, c)
+            else:
+                worst_plain = max(worst_plain, c["cost_m"])
+    assert worst_plain > 1.0, worst_plain

@@ -149,6 +149,28 @@ def test_velocity_sensor_when_on():
     assert RawFeed()(rd[12])[1] == pytest.approx(list(truth(1.0)[1]))
 
 
+def test_velocity_sensor_bias_and_dropouts():
+    """The log's Gauss-Markov bias (surge and sway, not yaw rate) has its std and leaves the white noise's stream as it
+    was; a dropout window gives no sample and holds the last (bottom lock lost, D-SEA-2)."""
+    base = {"ideal": False, "vel": {"enabled": True, "rate_hz": 5.0, "noise_m_s": 0.0, "noise_deg_s": 0.0}}
+    s = Sensors(sensors_from(base), DT, 4000.0, seed=3)
+    assert np.all(np.asarray(s._v_bias) == 0.0)
+    biased = {**base, "vel": {**base["vel"], "bias_sigma_m_s": 0.01, "bias_tau_s": 60.0}}
+    sb = Sensors(sensors_from(biased), DT, 4000.0, seed=3)
+    b = np.asarray(sb._v_bias)
+    assert np.std(b, axis=0) == pytest.approx([0.01, 0.01], rel=0.15)
+    noisy = {**base, "vel": {**base["vel"], "noise_m_s": 0.02}}
+    w0 = Sensors(sensors_from(noisy), DT, 10.0, seed=3)._v_white
+    w1 = Sensors(sensors_from({**noisy, "vel": {**noisy["vel"], "bias_sigma_m_s": 0.01}}), DT, 10.0, seed=3)._v_white
+    assert w0 == w1
+    gap = {**base, "vel": {**base["vel"], "dropouts": [[1.0, 2.0]]}}
+    sd = Sensors(sensors_from(gap), DT, 5.0, seed=1)
+    rd = drive(sd, 40)
+    fresh = [k for k, r in enumerate(rd) if r.fresh_vel]
+    assert not [k for k in fresh if 10 <= k < 20] and 8 in fresh and 20 in fresh
+    assert rd[15].nu == rd[9].nu and sd.counters()["vel_dropped"] == 5
+
+
 @pytest.mark.parametrize("spec", [
     {"gnss": {"noise": 0.2}},                       # unknown key
     {"gnss": {"noise_m": -0.1}},
@@ -159,6 +181,9 @@ def test_velocity_sensor_when_on():
     {"gnss": {"jumps": [{"t_s": 1.0, "offset_m": [1.0]}]}},
     {"gyro": {"bias_tau_s": 0.0}},
     {"vel": {"enabled": "yes"}},
+    {"vel": {"bias_sigma_m_s": -0.01}},
+    {"vel": {"bias_tau_s": 0.0}},
+    {"vel": {"dropouts": [[3.0, 3.0]]}},
     {"ideal": 1},
     {"compass": {}},
 ])
