@@ -5,8 +5,9 @@
     nav_ref.py --check tests/vectors      regenerate in memory and compare numerically with the files
     nav_ref.py --analyse                  print the linear analysis of the default tuning (docs/nav.md)
 
-Fossen and Strand's nonlinear passive observer (Automatica 35, 1999) with a second-order wave model per DOF, an
-earth-fixed bias and the vessel's M, D, driven by tau_T, discretised as dp_nav.h states (exact wave and bias
+Fossen and Strand's nonlinear passive observer (Automatica 35, 1999) with a second-order wave model per DOF (a
+third state, the wave drive, for a velocity-aided DOF: D-NAV-14), an earth-fixed bias and the vessel's M, D,
+driven by tau_T, discretised as dp_nav.h states (exact wave and bias
 steps, forward-Euler kinematics and kinetics, injection as an Euler step of h = min(n, n_corr_max) dt at each
 accepted sample). Written from the header's contract in float64 with scipy-free numpy (the wave step is checked
 against a matrix exponential series here, not taken from the C). Inputs are rounded to float32 first, so the
