@@ -11,6 +11,7 @@
 #   make nav-bound  what any linear controller can reach at sea on a scenario's sensors (docs/nav.md)
 #   make nav-gain-trial  the optimal estimator gains tried in the SIL over 50 seas (docs/nav.md)
 #   make nav-dropout  what a 10 s GNSS dropout itself costs the vessel, over 100 seas (docs/nav.md)
+#   make nav-vel-design  Doppler-log (velocity-aided) estimator gains designed and tried over 20 seas (docs/nav.md)
 #   make holdfastd VESSEL=supply76   the node daemon for another vessel file (config/vessels/), docs/vessels.md
 #
 # Every fragment in mk/ appends its tests to TEST_TARGETS.
