@@ -90,13 +90,16 @@ $(FUZZ_DIR)/%: tests/fuzz/%.c $(wildcard tests/fuzz/*.h) $(NODE_SRC) $(NODE_HDR)
 	@mkdir -p $(@D)
 	$(FUZZ_CC) $(FUZZ_FLAGS) $< $(NODE_SRC) $(CORE_SRC) $(GEN_CFG_C) -o $@ -lm
 
+# The targets run JOBS at a time (each on its own core, FUZZ_SECONDS of wall time each: the same executions as one
+# after another, in half the wall time on 2 cores); each target's figures are printed in order afterwards.
 .PHONY: fuzz-node
 fuzz-node: $(addprefix $(FUZZ_DIR)/,$(FUZZ_TARGETS))
-	@set -e; for f in $(FUZZ_TARGETS); do \
-	  mkdir -p $(FUZZ_DIR)/corpus-$$f; \
+	@set -e; printf '%s\n' $(FUZZ_TARGETS) | xargs -P $(JOBS) -I{} sh -c '\
+	  mkdir -p $(FUZZ_DIR)/corpus-{} && \
+	  $(FUZZ_DIR)/{} -max_total_time=$(FUZZ_SECONDS) -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
+	    $(FUZZ_DIR)/corpus-{} 2>$(FUZZ_DIR)/{}.log || { echo "== fuzz {} FAILED"; tail -50 $(FUZZ_DIR)/{}.log; exit 1; }'; \
+	for f in $(FUZZ_TARGETS); do \
 	  echo "== fuzz $$f ($(FUZZ_SECONDS) s)"; \
-	  $(FUZZ_DIR)/$$f -max_total_time=$(FUZZ_SECONDS) -timeout=5 -rss_limit_mb=1024 -print_final_stats=1 \
-	    $(FUZZ_DIR)/corpus-$$f 2>$(FUZZ_DIR)/$$f.log || { tail -50 $(FUZZ_DIR)/$$f.log; exit 1; }; \
 	  grep -E '^(Done|stat::number_of_executed_units|stat::new_units_added)' $(FUZZ_DIR)/$$f.log; \
 	done
 
