@@ -20,6 +20,7 @@ import pytest
 from holdfast_sil import metrics, sim
 from holdfast_sil.link import load_core
 from holdfast_sil.scenario import load_scenario
+from nav_support import core_model, nav_check
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
@@ -70,13 +71,9 @@ def test_the_aided_stability_check_agrees_with_numpys_eigenvalues(variant: str) 
     varied), one aided DOF at a time: dp_nav_check accepts exactly the stable ones, away from a band of 0.2 %
     around a unit spectral radius. Both verdicts occur."""
     core = load_core(variant)
-    ffi, lib = core.ffi, core.lib
+    lib = core.lib
     M, D, dt = nav_ref.M_PAPER, nav_ref.D_PAPER, 0.1
-    m = ffi.new("dp_model_t *")
-    for r in range(3):
-        for c in range(3):
-            m.M[r][c], m.D[r][c] = float(M[r, c]), float(D[r, c])
-    assert lib.dp_model_init(m) == lib.DP_OK
+    m = core_model(core, M, D)
     rng = np.random.default_rng(11)
     seen = {True: 0, False: 0}
     for _ in range(150):
@@ -92,11 +89,7 @@ def test_the_aided_stability_check_agrees_with_numpys_eigenvalues(variant: str) 
         rho = loop_radius(cfg, M, D, dt, i)
         if abs(rho - 1.0) < 2e-3:
             continue
-        c = ffi.new("dp_nav_cfg_t *")
-        c.mode = lib.DP_NAV_MODE_WAVE_FILTER
-        for k, v in cfg.items():
-            setattr(c, k, v)
-        got = lib.dp_nav_check(c, m, dt)
+        got = nav_check(core, cfg, m, dt)
         assert got == (lib.DP_OK if rho < 1.0 else lib.DP_ERR_INVAL), (i, rho)
         seen[rho < 1.0] += 1
     print(f"\n{variant}: {seen[True]} stable accepted, {seen[False]} unstable refused")
